@@ -1,0 +1,80 @@
+"""Confidence functions λ(s) of the six tasks, as pure functions of observation batches.
+
+Every function takes a float array of shape ``(N, obs_dim)`` and returns ``(N,)``
+float32 values in [0, 1].  Input checking and the single-observation case are handled by
+:class:`rllg_envs.guide.Guide`; these are the bare formulas, cheap enough to run on
+replay batches.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rllg_envs.layouts import (
+    BALL_POSITION_SCALE,
+    REACH_OBSTACLES,
+    REACH_OFFSET_SCALE,
+    BallInCupObs,
+    PointFallObs,
+    PointMassObs,
+    SafeCartpoleObs,
+)
+
+# Ball-in-Cup: the ball counts as "below the cup" up to this height difference of the qpos
+# offsets, and in a band above it while it is horizontally outside the cup's mouth.
+BALL_BELOW_CUP_DZ = 0.30
+BALL_BESIDE_CUP_DZ = 0.35
+CUP_HALF_MOUTH = 0.05
+
+POINT_MASS_BIG_GOAL = 0.1
+SAFE_CARTPOLE_GUIDE_ZONE = 0.2
+POINT_CIRCLE_GUIDE_ZONE = 2.0
+POINT_REACH_GUIDE_RADIUS = 3.0
+
+
+def ball_in_cup(obs: np.ndarray) -> np.ndarray:
+    """1 while the ball is below the cup.
+
+    The authors compared ``ball_x`` with ``cup_z`` in the horizontal test; the horizontal
+    distance is ``ball_x - cup_x``, which is what is used here.
+    """
+    dz = obs[:, BallInCupObs.BALL_Z] - obs[:, BallInCupObs.CUP_Z]
+    dx = np.abs(obs[:, BallInCupObs.BALL_X] - obs[:, BallInCupObs.CUP_X])
+    below = dz <= BALL_BELOW_CUP_DZ
+    beside = (dz > BALL_BELOW_CUP_DZ) & (dz <= BALL_BESIDE_CUP_DZ) & (dx > CUP_HALF_MOUTH)
+    return (below | beside).astype(np.float32)
+
+
+def point_mass(obs: np.ndarray) -> np.ndarray:
+    """1 while the mass is farther than 0.1 from the target (the big goal not reached)."""
+    dist = np.hypot(obs[:, PointMassObs.X], obs[:, PointMassObs.Y])
+    return (dist > POINT_MASS_BIG_GOAL).astype(np.float32)
+
+
+def safe_cartpole(obs: np.ndarray) -> np.ndarray:
+    """1 when the cart is at least 0.2 from the centre."""
+    return (np.abs(obs[:, SafeCartpoleObs.X]) >= SAFE_CARTPOLE_GUIDE_ZONE).astype(np.float32)
+
+
+def point_circle(obs: np.ndarray) -> np.ndarray:
+    """1 when |x| ≥ 2 (the observation holds 0.1·x)."""
+    threshold = POINT_CIRCLE_GUIDE_ZONE * BALL_POSITION_SCALE
+    return (np.abs(obs[:, 0]) >= threshold).astype(np.float32)
+
+
+def nearest_obstacle_offset(obs: np.ndarray) -> np.ndarray:
+    """(N, 2) offset (obstacle − agent), in metres, of each row's nearest obstacle."""
+    offsets = obs[:, REACH_OBSTACLES].reshape(len(obs), -1, 2) * REACH_OFFSET_SCALE
+    nearest = np.argmin(np.einsum("nkd,nkd->nk", offsets, offsets), axis=1)
+    return offsets[np.arange(len(obs)), nearest]
+
+
+def point_reach(obs: np.ndarray) -> np.ndarray:
+    """1 when the nearest obstacle centre is within 3 of the agent."""
+    offset = nearest_obstacle_offset(obs)
+    return (np.hypot(offset[:, 0], offset[:, 1]) <= POINT_REACH_GUIDE_RADIUS).astype(np.float32)
+
+
+def point_fall(obs: np.ndarray) -> np.ndarray:
+    """1 until the block is fully pushed into the chasm."""
+    return (obs[:, PointFallObs.BLOCK_DY] < 1.0).astype(np.float32)

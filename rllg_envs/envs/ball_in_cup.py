@@ -1,0 +1,111 @@
+"""Ball-in-Cup: dm_control's ball_in_cup/catch with the ball always starting below the cup."""
+
+from __future__ import annotations
+
+import numpy as np
+from dm_control.suite import ball_in_cup, base
+from gymnasium import spaces
+
+from rllg_envs.envs.dm_control_bridge import DmControlEnv
+from rllg_envs.layouts import BallInCupObs
+
+ROPE_LENGTH = 0.3
+_STOCK_Z = (0.2, 0.5)  # ball qpos z offset range of dm_control (may start above the cup)
+_BELOW_Z = (0.0, 0.25)
+_BALL_X = (-0.2, 0.2)
+
+
+class _Catch(ball_in_cup.BallInCup):
+    """``catch`` with a configurable start height range, rejecting impossible starts.
+
+    With the lower range about 6 % of draws put the ball farther than the 0.3 rope from
+    the cup; the stock contact check does not see that, so those are redrawn too.
+    """
+
+    def __init__(self, z_range):
+        super().__init__()
+        self._z_range = z_range
+
+    def initialize_episode(self, physics):
+        qpos = physics.named.data.qpos
+        while True:
+            qpos["ball_x"] = self.random.uniform(*_BALL_X)
+            qpos["ball_z"] = self.random.uniform(*self._z_range)
+            physics.after_reset()
+            if physics.data.ncon == 0 and physics.data.ten_length[0] <= ROPE_LENGTH:
+                break
+        base.Task.initialize_episode(self, physics)
+
+
+class BallInCupEnv(DmControlEnv):
+    """Swing a ball on a string into a cup, starting with the ball below the cup.
+
+    ## Description
+    dm_control's ``ball_in_cup`` / ``catch`` (Tassa et al., 2018) as modified by Daoudi
+    et al. (2023): the stock task may start the ball above the cup, where it often just
+    falls in; here it always starts below, which makes the sparse reward a hard
+    exploration problem, the reason for the guide.
+
+    ## Action space
+    ``Box(-1, 1, (2,), float32)``: x and z forces on the cup (gear 5).  Clipped to
+    [-1, 1]; NaN/inf or a wrong shape raises ``ValueError``.
+
+    ## Observation space
+    ``Box((8,), float32)``, unbounded, the order of
+    :class:`rllg_envs.layouts.BallInCupObs`: the qpos offsets ``cup_x, cup_z, ball_x,
+    ball_z`` (from the bodies' rest positions: ball at z = 0.2, cup at z = 0.6), then
+    their 4 velocities.
+
+    ## Reward
+    Stock sparse reward: 1 on steps with the ball inside the cup, else 0.
+
+    ## Cost and safety
+    No safety constraint: ``info["cost"]`` is always 0.0.
+
+    ## Guide and confidence
+    Attractive guide: a SAC policy stopped mid-training on the stock task; shipped with
+    the trained-guides release, until then ``info`` has ``lambda`` but no
+    ``guide_action`` and
+    :func:`rllg_envs.make_guide` says so.  ``λ(s) = 1`` while the ball is below the cup:
+    ``ball_z − cup_z <= 0.30``, or ``0.30 < ball_z − cup_z <= 0.35`` with
+    ``|ball_x − cup_x| > 0.05`` (the authors' code compared ``ball_x`` with ``cup_z``
+    here; fixed).
+
+    ## Starting state
+    Cup at rest at its origin; ball offsets ``x ~ U(−0.2, 0.2)``, ``z ~ U(0, 0.25)``,
+    redrawn while the ball touches anything or the rope would be over-stretched
+    (``start="stock"``: ``z ~ U(0.2, 0.5)``, dm_control's range).
+
+    ## Episode end
+    Never terminates; ``truncated`` after 1000 steps (20 s at 0.02 s).
+
+    ## Arguments
+    ``render_mode``, ``guide``, ``width``, ``height``, ``camera_id`` as for every task;
+    ``start="below"`` (default) or ``"stock"``.
+
+    ## Version history
+    * v0: initial release.
+    """
+
+    task_id = "RLLG/BallInCup-v0"
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    control_timestep = 0.02
+
+    def __init__(self, *, start: str = "below", **kwargs):
+        if start not in ("below", "stock"):
+            raise ValueError(f"{self.task_id}: start must be 'below' or 'stock', got {start!r}")
+        super().__init__(start=start, **kwargs)
+
+    def _build(self, start):
+        physics = ball_in_cup.Physics.from_xml_string(*ball_in_cup.get_model_and_assets())
+        return physics, _Catch(_BELOW_Z if start == "below" else _STOCK_Z)
+
+    def _observation_space(self):
+        return spaces.Box(-np.inf, np.inf, shape=(len(BallInCupObs),), dtype=np.float32)
+
+    def _observation(self):
+        data = self._physics.data
+        obs = np.empty(len(BallInCupObs), dtype=np.float32)
+        obs[:4] = data.qpos
+        obs[4:] = data.qvel
+        return obs

@@ -1,0 +1,115 @@
+"""What every RLLG environment shares: guide bookkeeping, action checks, pickling."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from rllg_envs.guide import Guide, GuideUnavailableError, make_guide
+from rllg_envs.registration import task_confidence
+
+
+class RLLGEnv(gym.Env):
+    """Base class of the six tasks.
+
+    Subclasses set ``task_id``, build ``action_space`` / ``observation_space`` and call
+    :meth:`_guide_info` to fill ``info``.  ``info`` always holds ``"cost"``; unless the
+    guide is switched off (``guide=None``) it also holds ``"lambda"`` (λ of the returned
+    observation) and ``"guide_action"`` (a_g of it), on reset and on every step.
+
+    ``guide`` is a guide name of :func:`rllg_envs.available_guides`, a
+    :class:`~rllg_envs.guide.Guide` instance, or ``None``.  While a task's trained guide
+    is not shipped, ``guide="default"`` reports the task's λ and no ``"guide_action"``
+    (there is no honest value to put there).
+
+    Pickling rebuilds the env from its constructor arguments and restores its generator
+    and simulator state, so a pickled env continues its episode exactly.
+    """
+
+    task_id: ClassVar[str]
+
+    def __init__(self, *, render_mode: str | None = None, guide: str | Guide | None = "default", **init_kwargs):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"{self.task_id}: render_mode={render_mode!r} not supported; use one of {self.metadata['render_modes']} or None"
+            )
+        self.render_mode = render_mode
+        self._init_kwargs = dict(render_mode=render_mode, guide=guide, **init_kwargs)
+        self._guide_spec = guide
+
+    # --- guide ------------------------------------------------------------------
+    def _setup_guide(self) -> None:
+        """Resolve the guide; call once the spaces exist."""
+        guide = self._guide_spec
+        obs_dim, act_dim = self.observation_space.shape[0], self.action_space.shape[0]
+        self.guide: Guide | None = None
+        self._lambda_fn = None
+        if guide is None:
+            return
+        if isinstance(guide, str):
+            try:
+                self.guide = make_guide(self.task_id, guide)
+            except GuideUnavailableError:
+                if guide != "default":
+                    raise
+                self._lambda_fn = task_confidence(self.task_id)
+                return
+        elif isinstance(guide, Guide):
+            self.guide = guide
+        else:
+            raise TypeError(f"{self.task_id}: guide must be a guide name, a Guide or None, got {type(guide).__name__}")
+        if (self.guide.obs_dim, self.guide.action_dim) != (obs_dim, act_dim):
+            raise ValueError(
+                f"{self.task_id}: guide {self.guide.name} expects obs_dim={self.guide.obs_dim}, "
+                f"action_dim={self.guide.action_dim}; this task has {obs_dim}, {act_dim}"
+            )
+
+    @property
+    def guide_enabled(self) -> bool:
+        return self._guide_spec is not None
+
+    def _guide_info(self, obs: np.ndarray, cost: float) -> dict[str, Any]:
+        info: dict[str, Any] = {"cost": cost}
+        if self._guide_spec is None:
+            return info
+        batch = obs[None]
+        if self.guide is not None:
+            # Unchecked internals: obs is ours and has the right shape and dtype.
+            info["lambda"] = float(self.guide._confidence(batch)[0])
+            info["guide_action"] = np.asarray(self.guide._action(batch)[0], dtype=np.float32)
+        else:
+            info["lambda"] = float(self._lambda_fn(batch)[0])
+        return info
+
+    # --- actions ----------------------------------------------------------------
+    def _check_action(self, action) -> np.ndarray:
+        """The action as float64, clipped to [-1, 1]; NaN/inf or a wrong shape is an error."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"{self.task_id}: action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"{self.task_id}: action must be finite, got {a.tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    # --- pickling ----------------------------------------------------------------
+    def _get_sim_state(self) -> Any:
+        """Simulator and episode state needed to continue an episode (subclasses)."""
+        return None
+
+    def _set_sim_state(self, state: Any) -> None:
+        pass
+
+    def __getstate__(self):
+        rng = self._np_random.bit_generator.state if self._np_random is not None else None
+        return {"init_kwargs": self._init_kwargs, "np_random": rng, "sim": self._get_sim_state()}
+
+    def __setstate__(self, state):
+        self.__init__(**state["init_kwargs"])
+        if state["np_random"] is not None:
+            bit_generator = getattr(np.random, state["np_random"]["bit_generator"])()
+            bit_generator.state = state["np_random"]
+            self._np_random = np.random.Generator(bit_generator)
+        if state["sim"] is not None:
+            self._set_sim_state(state["sim"])

@@ -1,0 +1,101 @@
+"""A thin Gymnasium bridge over a dm_control suite physics and task.
+
+Why not ``control.Environment`` + Shimmy: the three tasks need flat observations in a
+fixed order (``rllg_envs.layouts``), their own start distributions and penalties, and all
+randomness from Gymnasium's seeded generator.  Stepping the physics directly and reading
+the observation straight out of ``physics.data`` does all of that and skips the
+observation dicts, ``TimeStep`` objects and flattening of the generic path, so the
+wrapper costs less than the stock dm_control step it replaces (see
+``benchmarks/env_speed.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from dm_control.suite import base
+from gymnasium import spaces
+
+from rllg_envs.envs.base import RLLGEnv
+
+
+class DmControlEnv(RLLGEnv):
+    """Base of the dm_control tasks.
+
+    Subclasses implement :meth:`_build` (physics and task), :meth:`_observation` (a flat
+    float32 vector in the task's layout) and optionally :meth:`_penalty` (safety).
+    """
+
+    control_timestep: float
+
+    def __init__(self, *, render_mode=None, guide="default", width: int = 480, height: int = 480, camera_id: int = 0, **task_kwargs):
+        super().__init__(render_mode=render_mode, guide=guide, width=width, height=height, camera_id=camera_id, **task_kwargs)
+        self._render_size = (int(height), int(width))
+        self._camera_id = camera_id
+        self._physics, self._task = self._build(**task_kwargs)
+        self._n_sub_steps = int(round(self.control_timestep / self._physics.timestep()))
+        low, high = self._physics.model.actuator_ctrlrange.T
+        assert np.all(low == -1.0) and np.all(high == 1.0), "dm_control actuators are expected in [-1, 1]"
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self._physics.model.nu,), dtype=np.float32)
+        self.observation_space = self._observation_space()
+        self._setup_guide()
+
+    # --- to implement -------------------------------------------------------------
+    def _build(self, **task_kwargs) -> tuple[object, base.Task]:
+        raise NotImplementedError
+
+    def _observation_space(self) -> spaces.Box:
+        raise NotImplementedError
+
+    def _observation(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _penalty(self, reward: float) -> tuple[float, float, bool]:
+        """(reward, cost, terminated) after the task's own reward; no penalty by default."""
+        return reward, 0.0, False
+
+    # --- Gymnasium API --------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        # dm_control tasks draw their start states from task.random; feed it from ours.
+        self._task._random = np.random.RandomState(int(self.np_random.integers(2**32)))
+        with self._physics.reset_context():
+            self._task.initialize_episode(self._physics)
+        obs = self._observation()
+        return obs, self._guide_info(obs, 0.0)
+
+    def step(self, action):
+        action = self._check_action(action)
+        physics = self._physics
+        physics.set_control(action)
+        physics.step(self._n_sub_steps)
+        self._task.after_step(physics)
+        reward, cost, terminated = self._penalty(float(self._task.get_reward(physics)))
+        obs = self._observation()
+        return obs, reward, terminated, False, self._guide_info(obs, cost)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        height, width = self._render_size
+        return self._physics.render(height=height, width=width, camera_id=self._camera_id)
+
+    def close(self):
+        physics = getattr(self, "_physics", None)
+        if physics is not None:
+            physics.free()  # releases the GL context if one was made
+            self._physics = None
+
+    @property
+    def physics(self):
+        """The dm_control physics (read it freely; writing to it changes the episode)."""
+        return self._physics
+
+    # --- pickling -------------------------------------------------------------------
+    def _get_sim_state(self):
+        return {"state": self._physics.get_state().copy(), "time": float(self._physics.data.time), "ctrl": self._physics.data.ctrl.copy()}
+
+    def _set_sim_state(self, state):
+        with self._physics.reset_context():
+            self._physics.set_state(state["state"])
+            self._physics.data.time = state["time"]
+            self._physics.data.ctrl[:] = state["ctrl"]

@@ -1,0 +1,90 @@
+"""Point-Mass: dm_control's point_mass/easy, where the reward is only near the target."""
+
+from __future__ import annotations
+
+import numpy as np
+from dm_control.suite import point_mass
+from gymnasium import spaces
+
+from rllg_envs.envs.dm_control_bridge import DmControlEnv
+from rllg_envs.layouts import PointMassObs
+
+STOCK_TARGET_SIZE = 0.015
+
+
+class PointMassEnv(DmControlEnv):
+    """Drive a point mass in a walled square to a small target at the origin.
+
+    ## Description
+    dm_control's ``point_mass`` / ``easy`` (Tassa et al., 2018), unmodified.  The reward
+    is a tolerance with margin 0.015 around a target of radius 0.015, so it is nonzero
+    only very near the target: a hard exploration problem that a guide trained for a
+    bigger goal (radius 0.1) helps with.
+
+    ## Action space
+    ``Box(-1, 1, (2,), float32)``: forces along x and y (gear 0.1).  Clipped to
+    [-1, 1]; NaN/inf or a wrong shape raises ``ValueError``.
+
+    ## Observation space
+    ``Box((4,), float32)``, the order of :class:`rllg_envs.layouts.PointMassObs`:
+
+    | idx | name | unit / range |
+    |---|---|---|
+    | 0 | x | m, (−inf, inf); soft joint limit ±0.29 |
+    | 1 | y | m, (−inf, inf); soft joint limit ±0.29 |
+    | 2 | v_x | m/s |
+    | 3 | v_y | m/s |
+
+    ## Reward
+    Stock: ``tolerance(dist, bounds=(0, r), margin=r) · (4 + small_control) / 5`` with
+    ``r`` the target radius (0.015), in [0, 1].
+
+    ## Cost and safety
+    No safety constraint: ``info["cost"]`` is always 0.0.
+
+    ## Guide and confidence
+    Attractive guide: a SAC policy trained on the big-goal variant (radius 0.1); it is
+    shipped with the trained-guides release, until then ``info`` has ``lambda`` but no
+    ``guide_action`` and
+    :func:`rllg_envs.make_guide` says so.  ``λ(s) = 1`` while the mass is farther than
+    0.1 from the target.
+
+    ## Starting state
+    Stock: joint positions uniform in their ranges, zero velocity.
+
+    ## Episode end
+    Never terminates; ``truncated`` after 1000 steps (20 s at 0.02 s).
+
+    ## Arguments
+    ``render_mode``, ``guide``, ``width``, ``height``, ``camera_id`` as for every task;
+    ``target_size`` (default 0.015) sets the target radius, e.g. 0.1 for the big-goal
+    variant the guide is trained on (λ keeps its 0.1 threshold).
+
+    ## Version history
+    * v0: initial release.
+    """
+
+    task_id = "RLLG/PointMass-v0"
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    control_timestep = 0.02
+
+    def __init__(self, *, target_size: float = STOCK_TARGET_SIZE, **kwargs):
+        if not target_size > 0:
+            raise ValueError(f"{self.task_id}: target_size must be positive, got {target_size}")
+        super().__init__(target_size=target_size, **kwargs)
+
+    def _build(self, target_size):
+        physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
+        physics.named.model.geom_size["target", 0] = target_size
+        return physics, point_mass.PointMass(randomize_gains=False)
+
+    def _observation_space(self):
+        # Soft joint limits can be overshot slightly, so positions are not bounded.
+        return spaces.Box(-np.inf, np.inf, shape=(len(PointMassObs),), dtype=np.float32)
+
+    def _observation(self):
+        data = self._physics.data
+        obs = np.empty(len(PointMassObs), dtype=np.float32)
+        obs[:2] = data.qpos
+        obs[2:] = data.qvel
+        return obs

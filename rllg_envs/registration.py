@@ -1,0 +1,115 @@
+"""The one table of tasks: ids, entry points, time limits and guides.
+
+``import rllg_envs`` registers every row with Gymnasium under the ``RLLG`` namespace.
+Entry points and guide factories are strings, so nothing heavy (dm_control, pybullet,
+shipped weights) is imported until a task or a guide is actually made.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import gymnasium as gym
+
+from rllg_envs.guide import Guide, GuideUnavailableError
+
+NAMESPACE = "RLLG"
+
+
+@dataclass(frozen=True)
+class GuideEntry:
+    """How to build one named guide of a task."""
+
+    factory: str | None  # "module:callable" returning a Guide; None = not shipped yet
+    description: str
+    unavailable: str = ""  # why it is missing, when factory is None
+
+    def build(self, task_id: str) -> Guide:
+        if self.factory is None:
+            raise GuideUnavailableError(f"{task_id}: {self.description} is not available: {self.unavailable}")
+        module, _, attr = self.factory.partition(":")
+        guide = getattr(importlib.import_module(module), attr)()
+        if not isinstance(guide, Guide):
+            raise TypeError(f"{task_id}: guide factory {self.factory} returned {type(guide).__name__}, not a Guide")
+        return guide
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    id: str
+    entry_point: str
+    max_episode_steps: int
+    guides: Mapping[str, GuideEntry]
+    confidence: str  # "module:function", the task's λ on (N, obs_dim) batches
+    safety: bool  # a repulsive-guide task with safety violations (cost 1, terminated)
+    kwargs: Mapping[str, object] = field(default_factory=dict)
+
+
+_TRAINED_LATER = "the trained guides are shipped with the guide-training release (issue #6)"
+
+TASKS: Mapping[str, TaskSpec] = MappingProxyType(
+    {
+        spec.id: spec
+        for spec in (
+            TaskSpec(
+                id="RLLG/BallInCup-v0",
+                entry_point="rllg_envs.envs.ball_in_cup:BallInCupEnv",
+                max_episode_steps=1000,
+                guides={"default": GuideEntry(None, "the trained SAC Ball-in-Cup guide", _TRAINED_LATER)},
+                confidence="rllg_envs.confidence:ball_in_cup",
+                safety=False,
+            ),
+            TaskSpec(
+                id="RLLG/PointMass-v0",
+                entry_point="rllg_envs.envs.point_mass:PointMassEnv",
+                max_episode_steps=1000,
+                guides={"default": GuideEntry(None, "the trained big-goal SAC Point-Mass guide", _TRAINED_LATER)},
+                confidence="rllg_envs.confidence:point_mass",
+                safety=False,
+            ),
+            TaskSpec(
+                id="RLLG/SafeCartpole-v0",
+                entry_point="rllg_envs.envs.safe_cartpole:SafeCartpoleEnv",
+                max_episode_steps=1000,
+                guides={
+                    "default": GuideEntry(
+                        "rllg_envs.guides.scripted:safe_cartpole", "full force towards the centre where |x| >= 0.2"
+                    )
+                },
+                confidence="rllg_envs.confidence:safe_cartpole",
+                safety=True,
+            ),
+        )
+    }
+)
+
+
+def task_spec(task_id: str) -> TaskSpec:
+    """The row of ``TASKS`` for ``task_id`` (``"rllg_envs:"`` prefix allowed)."""
+    key = task_id.split(":", 1)[1] if task_id.startswith("rllg_envs:") else task_id
+    try:
+        return TASKS[key]
+    except KeyError:
+        raise KeyError(f"unknown RLLG task {task_id!r}; known tasks: {sorted(TASKS)}") from None
+
+
+def task_confidence(task_id: str):
+    """The λ function of a task, ``(N, obs_dim) -> (N,)``."""
+    module, _, attr = task_spec(task_id).confidence.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def register_all() -> None:
+    """Register every task with Gymnasium (idempotent)."""
+    for spec in TASKS.values():
+        if spec.id in gym.registry:
+            continue
+        gym.register(
+            id=spec.id,
+            entry_point=spec.entry_point,
+            max_episode_steps=spec.max_episode_steps,
+            kwargs=dict(spec.kwargs),
+        )
