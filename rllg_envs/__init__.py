@@ -16,10 +16,11 @@ from rllg_envs.guide import (
     FunctionGuide,
     Guide,
     GuideUnavailableError,
+    UnknownGuideError,
     available_guides,
     make_guide,
 )
-from rllg_envs.registration import TASKS, register_all, task_spec
+from rllg_envs.registration import TASKS, UnknownTaskError, register_all, task_spec
 
 __version__ = "0.1.0"
 
@@ -29,6 +30,8 @@ __all__ = [
     "FunctionGuide",
     "Guide",
     "GuideUnavailableError",
+    "UnknownGuideError",
+    "UnknownTaskError",
     "available_guides",
     "make_guide",
     "task_spec",

@@ -26,6 +26,7 @@ __all__ = [
     "FunctionGuide",
     "CompositeGuide",
     "GuideUnavailableError",
+    "UnknownGuideError",
     "make_guide",
     "available_guides",
 ]
@@ -33,6 +34,10 @@ __all__ = [
 
 class GuideUnavailableError(LookupError):
     """A task's guide is known but is not shipped with this version of the package."""
+
+
+class UnknownGuideError(KeyError):
+    """The task has no guide of this name."""
 
 
 class Guide:
@@ -176,5 +181,5 @@ def make_guide(task, name: str = "default") -> Guide:
 
     spec = task_spec(_resolve(task))
     if name not in spec.guides:
-        raise KeyError(f"make_guide: task {spec.id} has no guide {name!r}; available: {sorted(spec.guides)}")
+        raise UnknownGuideError(f"make_guide: task {spec.id} has no guide {name!r}; available: {sorted(spec.guides)}")
     return spec.guides[name].build(spec.id)

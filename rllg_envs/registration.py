@@ -19,6 +19,10 @@ from rllg_envs.guide import Guide, GuideUnavailableError
 NAMESPACE = "RLLG"
 
 
+class UnknownTaskError(KeyError):
+    """No RLLG task has this id."""
+
+
 @dataclass(frozen=True)
 class GuideEntry:
     """How to build one named guide of a task."""
@@ -93,7 +97,7 @@ def task_spec(task_id: str) -> TaskSpec:
     try:
         return TASKS[key]
     except KeyError:
-        raise KeyError(f"unknown RLLG task {task_id!r}; known tasks: {sorted(TASKS)}") from None
+        raise UnknownTaskError(f"unknown RLLG task {task_id!r}; known tasks: {sorted(TASKS)}") from None
 
 
 def task_confidence(task_id: str):

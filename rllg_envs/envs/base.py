@@ -89,6 +89,13 @@ class RLLGEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"{self.task_id}: action must have shape {self.action_space.shape}, got {a.shape}")
+        # Fast path on plain floats (numpy reductions cost more than the check on 1-2
+        # values); NaN fails the comparison and takes the slow path.
+        for v in a.tolist():
+            if not -1.0 <= v <= 1.0:
+                break
+        else:
+            return a
         if not np.isfinite(a).all():
             raise ValueError(f"{self.task_id}: action must be finite, got {a.tolist()}")
         return np.clip(a, -1.0, 1.0)
