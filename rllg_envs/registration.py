@@ -86,6 +86,18 @@ TASKS: Mapping[str, TaskSpec] = MappingProxyType(
                 confidence="rllg_envs.confidence:safe_cartpole",
                 safety=True,
             ),
+            TaskSpec(
+                id="RLLG/PointFall-v0",
+                entry_point="rllg_envs.envs.point_fall:PointFallEnv",
+                max_episode_steps=1000,
+                guides={
+                    "default": GuideEntry(
+                        None, "the trained SAC Point-Fall push-the-block guide (forward command x0.2)", _TRAINED_LATER
+                    )
+                },
+                confidence="rllg_envs.confidence:point_fall",
+                safety=False,
+            ),
         )
     }
 )
