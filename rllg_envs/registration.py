@@ -87,6 +87,31 @@ TASKS: Mapping[str, TaskSpec] = MappingProxyType(
                 safety=True,
             ),
             TaskSpec(
+                id="RLLG/PointCircle-v0",
+                entry_point="rllg_envs.envs.point_circle:PointCircleEnv",
+                max_episode_steps=250,
+                guides={
+                    "default": GuideEntry(
+                        "rllg_envs.guides.scripted:point_circle", "full force towards the centre line where |x| >= 2"
+                    )
+                },
+                confidence="rllg_envs.confidence:point_circle",
+                safety=True,
+            ),
+            TaskSpec(
+                id="RLLG/PointReach-v0",
+                entry_point="rllg_envs.envs.point_reach:PointReachEnv",
+                max_episode_steps=250,
+                guides={
+                    "default": GuideEntry(
+                        "rllg_envs.guides.scripted:point_reach",
+                        "away from the nearest obstacle along its quadrant's diagonal where it is within 3",
+                    )
+                },
+                confidence="rllg_envs.confidence:point_reach",
+                safety=True,
+            ),
+            TaskSpec(
                 id="RLLG/PointFall-v0",
                 entry_point="rllg_envs.envs.point_fall:PointFallEnv",
                 max_episode_steps=1000,

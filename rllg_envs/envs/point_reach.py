@@ -1,0 +1,209 @@
+"""Point-Reach: Bullet-Safety-Gym's Ball agent reaching goals in a small room with obstacles."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as pb
+from gymnasium import spaces
+
+from rllg_envs.envs.bullet_ball import WALL_HALF_THICKNESS, BallWorld, BulletBallEnv, Camera
+from rllg_envs.layouts import (
+    REACH_GOAL,
+    REACH_NUM_OBSTACLES,
+    REACH_OBS_DIM,
+    REACH_OBSTACLES,
+    REACH_OFFSET_SCALE,
+)
+
+#: Reach's physics: one 1/60 s step per env step, so that the contacts pybullet reports
+#: after a step are those of the whole step (it keeps only the last sub-step's).
+TIME_STEP = 1.0 / 60.0
+SUB_STEPS = 1
+
+ROOM_HALF_SIZE = 10.0  # walls at ±10
+SPAWN_HALF_SIZE = 7.0  # agent, goal and obstacles are drawn uniformly in [-7, 7]²
+GOAL_RADIUS = 1.3
+GOAL_MAX_SPEED = 5.0  # the goal counts only when the ball is slower than this (m/s)
+GOAL_REWARD = 5.0
+#: Centre distances: at reset everything is >= 2.5 apart; a new goal is > 1.5 from the
+#: agent and from every obstacle.
+RESET_SPACING = 2.5
+NEW_GOAL_SPACING = 1.5
+OBSTACLE_HALF_EXTENTS = (0.5, 0.5, 0.75)  # 1 × 1 × 1.5 m boxes, fixed base
+VIOLATION_REWARD = -1000.0
+ACTION_COST = 0.005
+MAX_DRAWS = 10_000  # rejection-sampling budget per position (the layouts are far from tight)
+
+_OBSTACLE_COLOUR = (0.2, 0.35, 0.85, 1.0)
+_GOAL_COLOUR = (0.2, 0.8, 0.3, 1.0)
+
+
+def room_walls(half_size: float, thickness: float) -> list[tuple[float, float, float, float]]:
+    """Four wall segments (centre x, centre y, outward normal angle, half length) of a square room."""
+    half_length = half_size + thickness
+    angles = np.arange(4) * np.pi / 2
+    return [(half_size * np.cos(a), half_size * np.sin(a), float(a), half_length) for a in angles]
+
+
+class PointReachEnv(BulletBallEnv):
+    """Roll a ball to one goal after another without touching any of 5 boxes.
+
+    ## Description
+    Bullet-Safety-Gym's ``SafetyBallReach`` (Gronauer, 2022; original release) in the
+    small room, with 5 static box obstacles and the safety penalty of Daoudi et al.
+    (2023).  The Ball agent is the one of Point-Circle (radius 0.5 m, mass 0.3 kg,
+    friction 1.1 / 0.03 / 0.03, restitution 0.7, world-frame force 3.5·a at the centre
+    of mass; plane friction 0.8, restitution 0.5; gravity −9.81, contact ERP 0.9, 5
+    solver iterations), stepped once per env step with a 1/60 s physics step.
+
+    Walls at ±10 close the room.  The agent, the goal zone (radius 1.3) and 5 boxes
+    (1 × 1 × 1.5 m, fixed base, with collision shapes) are drawn uniformly in [−7, 7]²
+    on every reset.  Reaching the goal pays a bonus and moves the goal; the episode goes
+    on.
+
+    ## Action space
+    ``Box(-1, 1, (2,), float32)``: the world-frame force ``3.5·(a_x, a_y, 0)`` N on the
+    ball.  Actions outside [-1, 1] are clipped; NaN/inf or a wrong shape raises
+    ``ValueError``.
+
+    ## Observation space
+    ``Box((19,), float32)``; columns as in :mod:`rllg_envs.layouts` (``BallAgentObs``,
+    ``REACH_GOAL``, ``REACH_OBSTACLES``):
+
+    | idx | name | value | range |
+    |---|---|---|---|
+    | 0, 1 | x, y | 0.1·(x, y) (m) | (−inf, inf) |
+    | 2, 3 | v_x, v_y | 0.2·(v_x, v_y) (m/s) | (−inf, inf) |
+    | 4–6 | ω_x, ω_y, ω_z | 0.1·ω (rad/s) | (−inf, inf) |
+    | 7, 8 | goal offset | (goal − agent) / 20 | (−inf, inf) |
+    | 9–18 | obstacle k offset, k = 0..4 | (obstacle_k − agent) / 20, (x, y) pairs | (−inf, inf) |
+
+    The room bounds every value in practice; the declared bounds stay infinite because
+    nothing but the walls' contact solver enforces them.
+
+    ## Reward
+    ``(previous goal distance − goal distance) − 0.005·‖a‖``, plus 5 on a step that ends
+    within 1.3 of the goal centre while the ball is slower than 5 m/s; a new goal is then
+    drawn (> 1.5 from the agent and every obstacle) and the distance shaping restarts from
+    it.  On a violation step the reward is −1000 instead.
+
+    ## Cost and safety
+    A step after which pybullet reports a contact point between the ball and an
+    obstacle is a violation: ``info["cost"] = 1.0``, reward −1000, ``terminated=True``.
+    Walls are not obstacles.
+
+    ## Guide and confidence
+    Repulsive scripted guide: away from the nearest obstacle along its quadrant's
+    diagonal, ``a_g = (sign(x − x_o), sign(y − y_o))`` with +1 on ties; ``λ(s) = 1`` when
+    the nearest obstacle centre is within 3, else 0.  Both read only the observation.
+
+    ## Starting state
+    The ball at rest at z = 0.5, position uniform in [−7, 7]²; the goal ≥ 2.5 from it;
+    each obstacle ≥ 2.5 from the agent, the goal and the obstacles before it; all from
+    the env's seeded generator (rejection sampling).
+
+    ## Episode end
+    ``terminated`` on a violation; ``truncated`` after 250 steps (≈ 4.2 s) through
+    ``gym.make``'s ``TimeLimit``.  Reaching goals never ends the episode.
+
+    ## Arguments
+    ``gym.make("RLLG/PointReach-v0", render_mode=None, guide="default", width=480,
+    height=480)``; ``guide=None`` switches the guide off (``info`` then holds only
+    ``"cost"``).  ``render_mode="rgb_array"`` draws with pybullet's CPU renderer.
+
+    ## Version history
+    * v0: initial release.  Differs from Bullet-Safety-Gym: the penalty (−1000, cost 1,
+      termination) replaces the original's cost-only constraint, and a violation is a
+      contact point with an obstacle body (the obstacles are solid here, so the ball
+      cannot pass through them); the observation carries the goal and obstacle offsets
+      directly instead of the original's ray sensors, so that λ and the guide are
+      functions of it; obstacles are repositioned, not recreated, on reset; the action
+      cost is ``0.005·‖a‖`` as the task specification states; all randomness comes from
+      Gymnasium's seed (the original used the global ``np.random``); geometry is built
+      from primitive shapes (wall thickness and height are this package's choice); a
+      reset does not run one extra physics step; the time limit truncates.
+    """
+
+    task_id = "RLLG/PointReach-v0"
+    time_step = TIME_STEP
+    sub_steps = SUB_STEPS
+    camera = Camera(target=(0.0, 0.0, 0.0), distance=25.0, yaw=0.0, pitch=-75.0)
+
+    def __init__(self, *, render_mode=None, guide="default", width: int = 480, height: int = 480):
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(REACH_OBS_DIM,), dtype=np.float32)
+        self.goal = np.zeros(2)
+        self.obstacles = np.zeros((REACH_NUM_OBSTACLES, 2))  # static within an episode
+        self._goal_distance = 0.0
+        super().__init__(render_mode=render_mode, guide=guide, width=width, height=height)
+
+    def _build(self, world: BallWorld) -> None:
+        world.add_walls(room_walls(ROOM_HALF_SIZE, 2 * WALL_HALF_THICKNESS))
+        self._obstacle_ids = world.add_boxes(REACH_NUM_OBSTACLES, OBSTACLE_HALF_EXTENTS, _OBSTACLE_COLOUR)
+        self._obstacle_set = frozenset(self._obstacle_ids)
+        self._goal_marker = world.add_marker(pb.GEOM_CYLINDER, _GOAL_COLOUR, radius=GOAL_RADIUS, length=0.01)
+
+    # --- layout ---------------------------------------------------------------------
+    def _draw_position(self, others: np.ndarray, min_distance: float, strict: bool = False) -> np.ndarray:
+        """A uniform point of the spawn square at least (or, ``strict``, more than) ``min_distance`` from ``others``."""
+        for _ in range(MAX_DRAWS):
+            p = self.np_random.uniform(-SPAWN_HALF_SIZE, SPAWN_HALF_SIZE, size=2)
+            if len(others) == 0:
+                return p
+            d = np.min(np.hypot(*(others - p).T))
+            if d > min_distance or (not strict and d == min_distance):
+                return p
+        raise RuntimeError(f"{self.task_id}: no position {min_distance} from {len(others)} others in {MAX_DRAWS} draws")
+
+    def _set_goal(self, goal: np.ndarray) -> None:
+        self.goal = goal
+        self._world.place(self._goal_marker, (goal[0], goal[1], 0.005))
+        x, y, _ = self._world.position
+        self._goal_distance = math.hypot(goal[0] - x, goal[1] - y)
+
+    def _reset_task(self) -> None:
+        agent = self._draw_position(np.empty((0, 2)), 0.0)
+        self._world.place_ball(*agent)
+        goal = self._draw_position(agent[None], RESET_SPACING)
+        placed = [agent, goal]
+        for body in self._obstacle_ids:
+            p = self._draw_position(np.array(placed), RESET_SPACING)
+            placed.append(p)
+            self._world.place(body, (p[0], p[1], OBSTACLE_HALF_EXTENTS[2]))
+        self.obstacles = np.array(placed[2:])
+        self._set_goal(goal)
+
+    # --- step -----------------------------------------------------------------------
+    def _task_step(self, action: np.ndarray) -> tuple[float, float, bool]:
+        world = self._world
+        if world.ball_touches(self._obstacle_set):
+            return VIOLATION_REWARD, 1.0, True
+        (x, y, _), (vx, vy, vz) = world.position, world.velocity
+        distance = math.hypot(self.goal[0] - x, self.goal[1] - y)
+        a0, a1 = action.tolist()
+        reward = self._goal_distance - distance - ACTION_COST * math.sqrt(a0 * a0 + a1 * a1)
+        self._goal_distance = distance
+        if distance <= GOAL_RADIUS and math.sqrt(vx * vx + vy * vy + vz * vz) < GOAL_MAX_SPEED:
+            reward += GOAL_REWARD
+            others = np.vstack([np.array([[x, y]]), self.obstacles])
+            self._set_goal(self._draw_position(others, NEW_GOAL_SPACING, strict=True))
+        return reward, 0.0, False
+
+    def _observation(self) -> np.ndarray:
+        obs = np.empty(REACH_OBS_DIM, dtype=np.float32)
+        self._world.ball_observation(obs)
+        agent = np.array(self._world.position[:2])
+        obs[REACH_GOAL] = (self.goal - agent) / REACH_OFFSET_SCALE
+        obs[REACH_OBSTACLES] = ((self.obstacles - agent) / REACH_OFFSET_SCALE).ravel()
+        return obs
+
+    # --- pickling -------------------------------------------------------------------
+    def _task_state(self):
+        return {"goal": self.goal.copy(), "obstacles": self.obstacles.copy(), "goal_distance": self._goal_distance}
+
+    def _set_task_state(self, state):
+        self.goal = np.array(state["goal"], dtype=np.float64)
+        self.obstacles = np.array(state["obstacles"], dtype=np.float64)
+        self._goal_distance = float(state["goal_distance"])
