@@ -1,0 +1,107 @@
+"""The ``rllg`` command line: ``rllg rollouts`` and ``rllg train``.
+
+``rollouts`` needs only the core package; ``train`` imports torch lazily, so a core
+install gets a clear message instead of an import error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import rllg_envs
+from rllg_envs import GuideUnavailableError, UnknownGuideError, UnknownTaskError
+
+#: Errors that are the user's input, reported as one line rather than a traceback.
+USAGE_ERRORS: tuple[type[Exception], ...] = (
+    UnknownTaskError, UnknownGuideError, GuideUnavailableError, ValueError, FileExistsError,
+)
+AGENT_NAMES = ("sac", "sag", "naive-sag", "pig", "pag", "rg")
+
+
+def _rollouts(args) -> int:
+    from rllg_envs import rollouts
+
+    tasks = args.env or sorted(rllg_envs.TASKS)
+    for task in tasks:
+        rllg_envs.task_spec(task)  # unknown ids fail before any work
+    stats = rollouts.report(tasks, episodes=args.episodes, seed=args.seed)
+    print(rollouts.markdown(stats, args.episodes, args.seed))
+    return 0
+
+
+def _hidden(text: str) -> tuple[int, ...]:
+    try:
+        sizes = tuple(int(s) for s in text.split("-"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"hidden sizes look like 64-64, got {text!r}") from None
+    if not sizes or min(sizes) < 1:
+        raise argparse.ArgumentTypeError(f"hidden sizes must be positive, got {text!r}")
+    return sizes
+
+
+def _train(args) -> int:
+    try:
+        from rllg_envs.baselines.trainer import TrainConfig, train
+    except ImportError as err:
+        sys.exit(f"rllg train needs the agents extra (torch): pip install 'rllg-envs[agents]' ({err})")
+    out = args.out or f"runs/{args.env.replace('/', '_')}/{args.agent}/seed{args.seed}"
+    config = TrainConfig(
+        agent=args.agent, env=args.env, seed=args.seed, epochs=args.epochs, steps_per_epoch=args.steps_per_epoch,
+        eval_episodes=args.eval_episodes, start_steps=args.start_steps, hidden=args.hidden,
+        replay_size=args.replay_size, phi=args.phi, beta=args.beta, delta=args.delta, out=out,
+        compile=not args.no_compile, progress=not args.quiet,
+    )
+    rows = train(config, resume=args.resume)
+    if rows:
+        last = rows[-1]
+        print(f"{args.agent} on {args.env}, seed {args.seed}: epoch {last['epoch']} eval return "
+              f"{last['eval_return']:.1f}, training violations {last['train_violations']}; metrics in {out}/metrics.csv")
+    else:
+        print(f"{out}: already complete")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="rllg", description="RLLG tasks, guides and reference agents.")
+    parser.add_argument("--version", action="version", version=f"rllg-envs {rllg_envs.__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("rollouts", help="random vs guide-switched vs guide-only rollouts on each task")
+    p.add_argument("--env", action="append", help="task id (repeatable; default: all)")
+    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_rollouts)
+
+    p = sub.add_parser("train", help="train a reference agent under the paper's protocol")
+    p.add_argument("--agent", required=True, choices=AGENT_NAMES)
+    p.add_argument("--env", required=True, help="task id, e.g. RLLG/SafeCartpole-v0")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--epochs", type=int, help="default: the task's (paper: 1000 or 2000)")
+    p.add_argument("--steps-per-epoch", type=int, default=1000)
+    p.add_argument("--eval-episodes", type=int, default=5)
+    p.add_argument("--start-steps", type=int, default=5000, help="uniform random π_θ actions before this many steps")
+    p.add_argument("--hidden", type=_hidden, help="hidden sizes, e.g. 64-64 (default: the task's)")
+    p.add_argument("--replay-size", type=int)
+    p.add_argument("--phi", type=float, help="PAG: bound Φ of the perturbation")
+    p.add_argument("--beta", type=float, help="PIG/RG: β₀; PAG: scale of β_PAG")
+    p.add_argument("--delta", type=float, help="decay/growth factor δ of the β schedule (κ = epoch // 50)")
+    p.add_argument("--out", help="run directory (default runs/<task>/<agent>/seed<N>)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--no-compile", action="store_true", help="eager updates (slower; no compile time)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_train)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except USAGE_ERRORS as err:
+        parser.exit(2, f"rllg {args.command}: error: {err.args[0] if err.args else err}\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

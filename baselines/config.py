@@ -1,0 +1,67 @@
+"""Per-task defaults of the reference agents: the one place they live.
+
+Network sizes, activations, replay sizes and epochs are the paper's (Appendix B and the
+authors' configuration files).  β, Φ and δ defaults are points of the authors' grids
+(β_PIG ∈ {0.5, 1, 2, 5}; Φ per task; δ ∈ {0.7, 0.8, 0.9}); the paper does not report
+which point won per task, so these are starting points, overridable on the command line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from rllg_envs.baselines.schedules import Schedule
+
+
+@dataclass(frozen=True)
+class TaskDefaults:
+    hidden: tuple[int, ...]
+    activation: str
+    q_activation: str
+    replay_size: int
+    epochs: int
+    attractive: bool  # attractive guide (β_PAG constant, β_PIG decays) or repulsive (safety)
+    phi: float  # PAG's perturbation bound Φ
+    beta_pig: float = 1.0
+    beta_rg: float = 0.1
+    delta: float = 0.8
+
+
+TASK_DEFAULTS: dict[str, TaskDefaults] = {
+    "RLLG/BallInCup-v0": TaskDefaults((64, 64), "relu", "relu", 100_000, 1000, True, phi=1.0),
+    "RLLG/PointMass-v0": TaskDefaults((64, 64), "relu", "relu", 100_000, 1000, True, phi=1.0),
+    "RLLG/PointFall-v0": TaskDefaults((32, 32), "relu", "relu", 1_000_000, 2000, True, phi=1.0),
+    "RLLG/SafeCartpole-v0": TaskDefaults((32, 32), "relu", "tanh", 1_000_000, 2000, False, phi=0.7, beta_pig=0.5),
+    "RLLG/PointCircle-v0": TaskDefaults((64, 64), "relu", "relu", 100_000, 2000, False, phi=0.3, beta_pig=0.5),
+    "RLLG/PointReach-v0": TaskDefaults((64, 64), "relu", "relu", 1_000_000, 2000, False, phi=0.6, beta_pig=0.5),
+}
+
+#: For tasks that are not ours (any Gymnasium env with a user guide).
+GENERIC_DEFAULTS = TaskDefaults((64, 64), "relu", "relu", 1_000_000, 1000, True, phi=1.0)
+
+
+def task_defaults(task_id: str) -> TaskDefaults:
+    return TASK_DEFAULTS.get(task_id, GENERIC_DEFAULTS)
+
+
+def with_overrides(defaults: TaskDefaults, **overrides) -> TaskDefaults:
+    return replace(defaults, **{k: v for k, v in overrides.items() if v is not None})
+
+
+def beta_schedule(agent: str, d: TaskDefaults, beta: float | None = None, delta: float | None = None) -> Schedule | None:
+    """The paper's schedule of β for ``agent`` on a task with defaults ``d``.
+
+    Attractive tasks: β_PAG = 1 constant, β_PIG = β₀·δ^κ.  Safety tasks: β_PIG constant,
+    β_PAG = 1 − δ^κ (growing from 0: PAG starts as the guide).  RG: β_RG constant.
+    ``beta`` replaces β₀ (β_PAG's scale for PAG), ``delta`` replaces δ.
+    """
+    delta = d.delta if delta is None else delta
+    if agent == "pag":
+        b = 1.0 if beta is None else beta
+        return Schedule("constant", b) if d.attractive else Schedule("grow", b, delta)
+    if agent == "pig":
+        b = d.beta_pig if beta is None else beta
+        return Schedule("decay", b, delta) if d.attractive else Schedule("constant", b)
+    if agent == "rg":
+        return Schedule("constant", d.beta_rg if beta is None else beta)
+    return None

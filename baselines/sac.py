@@ -1,0 +1,264 @@
+"""One SAC core; the guided agents are a few hooks on it (see ``agents.py``).
+
+Read top to bottom: configuration, parameters, the update (critic, actor, temperature,
+the agent's extra networks, targets), acting.  Everything the update touches is a
+tensor in ``self.params`` / ``self.adam`` and every random draw is an input, so the
+whole update is one pure function that ``torch.compile`` turns into one graph.
+
+Hooks a guided agent overrides (all tensor functions of the sampled batch):
+
+* :meth:`SAC.next_action` — the policy used in the critic target at s';
+* :meth:`SAC.shaped_reward` — reward shaping;
+* :meth:`SAC.actor_extra_loss` — extra terms of the π_θ loss;
+* :meth:`SAC.extra_update` — updates of the agent's own networks (PAG's ξ);
+* :meth:`SAC.act` / :meth:`SAC.act_batch` — the acting policy (guide switching).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import torch
+from torch import Tensor
+from torch.func import grad as _func_grad
+
+from rllg_envs.baselines import networks as nets
+
+
+@dataclass
+class SACConfig:
+    obs_dim: int
+    act_dim: int
+    hidden: tuple[int, ...] = (64, 64)
+    activation: str = "relu"  # policy (and ξ) activation
+    q_activation: str = "relu"
+    gamma: float = 0.99
+    tau: float = 0.005
+    lr: float = 3e-4
+    batch_size: int = 256
+    lambda_threshold: float = 0.5  # λ⁻: the guide acts where λ(s) >= λ⁻
+    target_entropy: float | None = None  # default −|A|
+    init_log_alpha: float = 0.0
+    # Agent-specific settings, read by the hooks (β, Φ, ...).
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def adam_step(params: dict, grads: dict, state: dict, step: Tensor, lr: float, b1=0.9, b2=0.999, eps=1e-8):
+    """``torch.optim.Adam`` (no weight decay), written out so it fuses into the update."""
+    bias1 = 1.0 - b1**step
+    bias2_sqrt = torch.sqrt(1.0 - b2**step)
+    new_params, new_state = {}, {}
+    for name, p in params.items():
+        g = grads[name]
+        m = state["m_" + name] * b1 + g * (1.0 - b1)
+        v = state["v_" + name] * b2 + g * g * (1.0 - b2)
+        new_params[name] = p - (lr / bias1) * m / (v.sqrt() / bias2_sqrt + eps)
+        new_state["m_" + name], new_state["v_" + name] = m, v
+    return new_params, new_state
+
+
+def grad(loss_fn):
+    return _func_grad(loss_fn, has_aux=True)
+
+
+def autograd_grad(loss_fn):
+    """:func:`grad` computed with plain autograd.
+
+    Same values; in eager mode it avoids functorch's per-op wrapping, several times
+    faster at these sizes.  The compiled update uses ``torch.func.grad``, which
+    ``torch.compile`` traces into one graph.
+    """
+
+    def wrapped(params, *args):
+        leaves = {k: v.detach().requires_grad_(True) for k, v in params.items()}
+        loss, aux = loss_fn(leaves, *args)
+        grads = torch.autograd.grad(loss, list(leaves.values()))
+        return dict(zip(leaves, grads)), {k: v.detach() for k, v in aux.items()}
+
+    return wrapped
+
+
+class SAC:
+    """Soft Actor-Critic (Haarnoja et al., 2018): twin critics, targets, tanh-Gaussian
+    actor, automatic entropy tuning."""
+
+    name = "sac"
+    uses_guide = False
+    #: Random normal draws of shape (B, |A|) one update needs (see ``_noise``).
+    noise_keys = ("pi", "pi_next")
+
+    def __init__(self, config: SACConfig, seed: int = 0, compile: bool = True):
+        self.config = config
+        self.depth = len(config.hidden) + 1
+        self.act_fn = nets.ACTIVATIONS[config.activation]
+        self.q_act_fn = nets.ACTIVATIONS[config.q_activation]
+        self.target_entropy = -float(config.act_dim) if config.target_entropy is None else config.target_entropy
+        self.generator = torch.Generator().manual_seed(seed)
+
+        o, a, h = config.obs_dim, config.act_dim, list(config.hidden)
+        params = nets.init_mlp("pi", [o, *h, 2 * a], self.generator)
+        params.update(nets.init_mlp("q", [o + a, *h, 1], self.generator, ensemble=2))
+        params["log_alpha"] = torch.tensor(float(config.init_log_alpha))
+        params.update(self.init_extra_params())
+        self.params = params
+        # Target critics: copies of the critics, never trained directly.
+        self.target = {k: v.clone() for k, v in params.items() if k.startswith("q")}
+        self.adam = {f"{m}_{k}": torch.zeros_like(v) for k, v in params.items() for m in ("m", "v")}
+        self.step = torch.tensor(0.0)
+
+        self.compiled = bool(compile)
+        self.grad = grad if compile else autograd_grad
+        self._update_fn = torch.compile(self._update, fullgraph=True, dynamic=False) if compile else self._update
+
+    # ------------------------------------------------------------------ groups
+    def group(self, prefix: str) -> dict[str, Tensor]:
+        return {k: v for k, v in self.params.items() if k.startswith(prefix)}
+
+    # ------------------------------------------------------------- networks
+    def policy(self, params, obs):
+        return nets.tanh_gaussian_head(nets.mlp(params, "pi", obs, self.depth, self.act_fn))
+
+    def q_values(self, params, obs, act):
+        return nets.twin_q(params, obs, act, self.depth, self.q_act_fn)
+
+    # ---------------------------------------------------------------- hooks
+    def init_extra_params(self) -> dict[str, Tensor]:
+        """Parameters of the agent's own networks (PAG's ξ); none for SAC."""
+        return {}
+
+    def next_action(self, params, batch, noise, hyper) -> tuple[Tensor, Tensor]:
+        """Action at s' for the critic target, and the entropy term α·log π to subtract."""
+        mean, log_std = self.policy(params, batch["next_obs"])
+        action, logp = nets.sample_tanh_gaussian(mean, log_std, noise["pi_next"])
+        return action, params["log_alpha"].exp() * logp
+
+    def shaped_reward(self, params, batch, hyper) -> Tensor:
+        return batch["rew"]
+
+    def actor_extra_loss(self, mean, log_std, batch, hyper) -> Tensor:
+        return torch.zeros(())
+
+    def extra_update(self, params, adam, batch, noise, hyper, step) -> tuple[dict, dict, dict]:
+        """Update the agent's own networks; returns (params, adam state, metrics)."""
+        return {}, {}, {}
+
+    # ---------------------------------------------------------------- losses
+    def critic_loss(self, q_params, params, target, batch, noise, hyper):
+        with torch.no_grad():
+            next_act, entropy_term = self.next_action(params, batch, noise, hyper)
+            next_q = self.q_values(target, batch["next_obs"], next_act).min(0).values
+            reward = self.shaped_reward(params, batch, hyper)
+            # `done` is `terminated` only: time-limit truncation bootstraps.
+            y = reward + self.config.gamma * (1.0 - batch["done"]) * (next_q - entropy_term)
+        q = self.q_values(q_params, batch["obs"], batch["act"])
+        loss = 0.5 * ((q - y) ** 2).mean(1).sum()
+        return loss, {"loss_q": loss, "q": q.mean()}
+
+    def actor_loss(self, pi_params, params, batch, noise, hyper):
+        mean, log_std = self.policy(pi_params, batch["obs"])
+        action, logp = nets.sample_tanh_gaussian(mean, log_std, noise["pi"])
+        # Critic parameters enter as constants: no critic weight gradients are computed.
+        q = self.q_values(params, batch["obs"], action).min(0).values
+        alpha = params["log_alpha"].exp().detach()
+        loss = (alpha * logp - q).mean() + self.actor_extra_loss(mean, log_std, batch, hyper)
+        return loss, {"loss_pi": loss, "logp": logp.detach().mean()}
+
+    # ---------------------------------------------------------------- update
+    def _update(self, params, target, adam, step, batch, noise, hyper):
+        cfg = self.config
+        step = step + 1.0
+        metrics = {}
+
+        def pick(prefix, source=params):
+            return {k: v for k, v in source.items() if k.startswith(prefix)}
+
+        def adam_of(group):
+            return {k: adam[k] for name in group for k in ("m_" + name, "v_" + name)}
+
+        q_params = pick("q")
+        g, info = self.grad(self.critic_loss)(q_params, params, target, batch, noise, hyper)
+        q_params, q_adam = adam_step(q_params, g, adam_of(q_params), step, cfg.lr)
+        params = {**params, **q_params}
+        metrics.update(info)
+
+        pi_params = pick("pi")
+        g, info = self.grad(self.actor_loss)(pi_params, params, batch, noise, hyper)
+        pi_params, pi_adam = adam_step(pi_params, g, adam_of(pi_params), step, cfg.lr)
+        metrics.update(info)
+
+        # Temperature: loss = −log α · (log π + H̄); its gradient is −(E[log π] + H̄).
+        alpha_grad = {"log_alpha": -(info["logp"] + self.target_entropy)}
+        alpha_params, alpha_adam = adam_step({"log_alpha": params["log_alpha"]}, alpha_grad, adam_of(["log_alpha"]), step, cfg.lr)
+        params = {**params, **pi_params, **alpha_params}
+        metrics["alpha"] = params["log_alpha"].exp()
+
+        extra_params, extra_adam, info = self.extra_update(params, adam, batch, noise, hyper, step)
+        params = {**params, **extra_params}
+        metrics.update(info)
+
+        target = {k: torch.lerp(v, params[k], cfg.tau) for k, v in target.items()}
+        adam = {**adam, **q_adam, **pi_adam, **alpha_adam, **extra_adam}
+        return params, target, adam, step, metrics
+
+    def _noise(self) -> dict[str, Tensor]:
+        shape = (self.config.batch_size, self.config.act_dim)
+        return {k: torch.randn(shape, generator=self.generator) for k in self.noise_keys}
+
+    #: The current guide coefficient, for agents that have one (logged per epoch).
+    beta: float | None = None
+
+    def set_epoch(self, epoch: int) -> None:
+        """Advance schedules to ``epoch`` (SAC has none)."""
+
+    def hyper(self) -> dict[str, Tensor]:
+        """Scheduled coefficients (β, ...) as 0-d tensors: changing them never recompiles."""
+        return {}
+
+    def update(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        """One gradient step of every network on a replay batch; returns metric tensors."""
+        self.params, self.target, self.adam, self.step, metrics = self._update_fn(
+            self.params, self.target, self.adam, self.step, batch, self._noise(), self.hyper()
+        )
+        return metrics
+
+    # ---------------------------------------------------------------- acting
+    @torch.no_grad()
+    def _policy_actions(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        mean, log_std = self.policy(self.params, torch.from_numpy(obs))
+        if deterministic:
+            return torch.tanh(mean).numpy()
+        noise = torch.randn(mean.shape, generator=self.generator)
+        return torch.tanh(mean + log_std.exp() * noise).numpy()
+
+    def act_batch(self, obs: np.ndarray, guide_action: np.ndarray, lam: np.ndarray, deterministic: bool):
+        """Actions for a batch of observations and whether the guide acted (per row).
+
+        SAC ignores the guide.  ``obs`` is float32 (N, obs_dim).
+        """
+        return self._policy_actions(obs, deterministic), np.zeros(len(obs), dtype=bool)
+
+    # ---------------------------------------------------------------- state
+    def state_dict(self) -> dict:
+        return {
+            "params": self.params,
+            "target": self.target,
+            "adam": self.adam,
+            "step": self.step,
+            "generator": self.generator.get_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.params = {k: v.clone() for k, v in state["params"].items()}
+        self.target = {k: v.clone() for k, v in state["target"].items()}
+        self.adam = {k: v.clone() for k, v in state["adam"].items()}
+        self.step = state["step"].clone()
+        self.generator.set_state(state["generator"])
+
+    @property
+    def alpha(self) -> float:
+        return math.exp(float(self.params["log_alpha"]))

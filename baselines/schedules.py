@@ -1,0 +1,33 @@
+"""The paper's β schedules, as functions of the epoch (κ = ⌊epoch / period⌋)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+KINDS = ("constant", "decay", "grow")
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """β(epoch): ``constant`` β₀; ``decay`` β₀·δ^κ; ``grow`` β₀·(1 − δ^κ)."""
+
+    kind: str
+    beta: float
+    delta: float = 1.0
+    period: int = 50
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"schedule kind must be one of {KINDS}, got {self.kind!r}")
+        if not 0.0 < self.delta <= 1.0:
+            raise ValueError(f"δ must be in (0, 1], got {self.delta}")
+        if self.period < 1:
+            raise ValueError(f"schedule period must be >= 1, got {self.period}")
+
+    def __call__(self, epoch: int) -> float:
+        kappa = epoch // self.period
+        if self.kind == "constant":
+            return self.beta
+        if self.kind == "decay":
+            return self.beta * self.delta**kappa
+        return self.beta * (1.0 - self.delta**kappa)

@@ -1,0 +1,358 @@
+"""The paper's training protocol, resumable and deterministic.
+
+One epoch = ``steps_per_epoch`` (1000) environment steps, each followed by one gradient
+update once the buffer holds a batch, then ``eval_episodes`` (5) deterministic episodes
+on separate env instances, run in lockstep with one batched forward pass per step.
+
+Every epoch writes a row of ``metrics.csv`` and a checkpoint (atomically: written to a
+temporary file, then renamed).  The checkpoint holds the agent (networks, optimiser
+state, torch generator), the numpy generator, the counters, the training env itself
+(pickled mid-episode; RLLG envs restore their simulator state) and the position in the
+replay buffer, whose contents are saved once, as one chunk per epoch, so a checkpoint
+costs one epoch of transitions rather than the whole buffer.  ``resume=True`` continues
+a killed run and gives the same results as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import pickle
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import rllg_envs
+from rllg_envs.baselines.agents import AGENTS, make_agent
+from rllg_envs.baselines.config import beta_schedule, task_defaults, with_overrides
+from rllg_envs.baselines.replay import FIELDS, ReplayBuffer
+from rllg_envs.baselines.sac import SACConfig
+from rllg_envs.guide import Guide, GuideUnavailableError, make_guide
+
+CSV_COLUMNS = (
+    "epoch", "env_steps", "eval_return", "eval_return_std", "eval_violations", "eval_guide_share",
+    "train_violations", "train_episodes", "train_return", "guide_share",
+    "loss_q", "loss_pi", "q", "alpha", "loss_xi", "alpha_xi", "beta",
+    "train_steps_per_s", "epoch_seconds",
+)
+
+
+@dataclass
+class TrainConfig:
+    agent: str
+    env: str
+    seed: int = 0
+    epochs: int | None = None  # default: the task's
+    steps_per_epoch: int = 1000
+    eval_episodes: int = 5
+    start_steps: int = 5000  # π_θ's actions are uniform random before this many steps
+    batch_size: int = 256
+    lambda_threshold: float = 0.5
+    hidden: tuple[int, ...] | None = None
+    replay_size: int | None = None
+    phi: float | None = None
+    beta: float | None = None
+    delta: float | None = None
+    out: str = "runs/run"
+    compile: bool = True
+    progress: bool = True
+    env_kwargs: dict = field(default_factory=dict)
+
+    def validate(self) -> None:
+        if self.agent not in AGENTS:
+            raise ValueError(f"unknown agent {self.agent!r}; choose from {sorted(AGENTS)}")
+        rllg_envs.task_spec(self.env) if self.env.startswith("RLLG/") else gym.spec(self.env)
+        scheduled = {"pig", "pag", "rg"}
+        if self.beta is not None and self.agent not in scheduled:
+            raise ValueError(f"--beta does not apply to agent {self.agent} (only to {sorted(scheduled)})")
+        if self.phi is not None and self.agent != "pag":
+            raise ValueError(f"--phi does not apply to agent {self.agent} (only to pag)")
+        if self.delta is not None:
+            d = task_defaults(self.env)
+            uses_delta = (self.agent == "pig" and d.attractive) or (self.agent == "pag" and not d.attractive)
+            if not uses_delta:
+                raise ValueError(
+                    f"--delta does not apply to agent {self.agent} on {self.env}: its β is constant there"
+                )
+        for name in ("steps_per_epoch", "eval_episodes", "batch_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.epochs is not None and self.epochs < 1:
+            raise ValueError(f"epochs must be positive, got {self.epochs}")
+
+
+def _atomic_write(path: Path, write) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        write(f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class Trainer:
+    def __init__(self, config: TrainConfig, resume: bool = False):
+        config.validate()
+        self.config = c = config
+        self.out = Path(c.out)
+        self.defaults = with_overrides(task_defaults(c.env), hidden=c.hidden, replay_size=c.replay_size, phi=c.phi)
+        self.epochs = c.epochs or self.defaults.epochs
+        torch.set_num_threads(1)  # small matmuls: one thread is faster and reproducible
+
+        self.env = gym.make(c.env, **c.env_kwargs)
+        self.eval_envs = [gym.make(c.env, **c.env_kwargs) for _ in range(c.eval_episodes)]
+        obs_dim, act_dim = self.env.observation_space.shape[0], self.env.action_space.shape[0]
+        self.guide = self._guide(obs_dim, act_dim)
+        sac_config = SACConfig(
+            obs_dim=obs_dim, act_dim=act_dim, hidden=tuple(self.defaults.hidden),
+            activation=self.defaults.activation, q_activation=self.defaults.q_activation,
+            batch_size=c.batch_size, lambda_threshold=c.lambda_threshold, extra={"phi": self.defaults.phi},
+        )
+        self.schedule = beta_schedule(c.agent, self.defaults, c.beta, c.delta)
+        self.agent = make_agent(c.agent, sac_config, self.schedule, seed=c.seed, compile=c.compile)
+        self.buffer = ReplayBuffer(obs_dim, act_dim, self.defaults.replay_size)
+        self.rng = np.random.default_rng(c.seed)
+
+        self.epoch = 0
+        self.train_violations = 0
+        self.writer = None
+        if resume and (self.out / "checkpoint.pt").exists():
+            self._load()
+        else:
+            self._fresh_start()
+
+    # ------------------------------------------------------------------ setup
+    def _guide(self, obs_dim: int, act_dim: int) -> Guide | None:
+        try:
+            guide = make_guide(self.config.env) if self.config.env.startswith("RLLG/") else None
+        except GuideUnavailableError as err:
+            if AGENTS[self.config.agent].uses_guide:
+                raise ValueError(f"agent {self.config.agent} needs a guide: {err}") from None
+            return None
+        if guide is None and AGENTS[self.config.agent].uses_guide:
+            raise ValueError(f"agent {self.config.agent} needs a guide; {self.config.env} has none registered")
+        return guide
+
+    def _guide_of(self, obs: np.ndarray):
+        if self.guide is None:
+            return np.zeros(obs.shape[:-1], np.float32), np.zeros(obs.shape[:-1] + self.env.action_space.shape, np.float32)
+        action, lam = self.guide(obs)
+        return lam, action
+
+    def _fresh_start(self) -> None:
+        if (self.out / "checkpoint.pt").exists() or (self.out / "metrics.csv").exists():
+            raise FileExistsError(f"{self.out} already holds a run; pass resume=True (--resume) or another --out")
+        (self.out / "buffer").mkdir(parents=True, exist_ok=True)
+        config = {"train": asdict(self.config), "defaults": asdict(self.defaults), "epochs": self.epochs,
+                  "schedule": asdict(self.schedule) if self.schedule else None, "versions": versions()}
+        (self.out / "config.json").write_text(json.dumps(config, indent=2, default=str))
+        with open(self.out / "metrics.csv", "w", newline="") as f:
+            csv.writer(f).writerow(CSV_COLUMNS)
+        self.obs, _ = self.env.reset(seed=self.config.seed)
+        self.lam, self.ga = self._guide_of(self.obs)
+        self.episode_return = 0.0
+
+    # -------------------------------------------------------------- protocol
+    def run(self) -> list[dict]:
+        rows = []
+        bar = self._progress()
+        while self.epoch < self.epochs:
+            rows.append(self.run_epoch())
+            if bar is not None:
+                r = rows[-1]
+                bar.set_postfix(ret=f"{r['eval_return']:.1f}", viol=r["train_violations"], sps=f"{r['train_steps_per_s']:.0f}", refresh=False)
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+        return rows
+
+    def run_epoch(self) -> dict:
+        c, agent = self.config, self.agent
+        agent.set_epoch(self.epoch)
+        start_total = self.buffer.total
+        sums: dict[str, torch.Tensor] = {}
+        updates = guided_steps = 0
+        finished = []
+        t0 = time.perf_counter()
+        for _ in range(c.steps_per_epoch):
+            action, guided = agent.act_batch(self.obs[None], self.ga[None], np.atleast_1d(self.lam), deterministic=False)
+            action, guided = action[0], bool(guided[0])
+            if self.buffer.total < c.start_steps and not guided:
+                action = self.rng.uniform(-1.0, 1.0, action.shape).astype(np.float32)
+            guided_steps += guided
+            next_obs, reward, terminated, truncated, info = self.env.step(action)
+            next_lam, next_ga = self._guide_of(next_obs)
+            self.buffer.add(self.obs, action, reward, next_obs, float(terminated), self.lam, self.ga, next_lam, next_ga)
+            self.train_violations += int(info.get("cost", 0.0) > 0)
+            self.episode_return += reward
+            if terminated or truncated:
+                finished.append(self.episode_return)
+                self.episode_return = 0.0
+                next_obs, _ = self.env.reset()
+                next_lam, next_ga = self._guide_of(next_obs)
+            self.obs, self.lam, self.ga = next_obs, next_lam, next_ga
+            if len(self.buffer) >= c.batch_size:
+                metrics = agent.update(self.buffer.sample(c.batch_size, self.rng))
+                for k, v in metrics.items():
+                    sums[k] = sums[k] + v if k in sums else v
+                updates += 1
+        train_seconds = time.perf_counter() - t0
+        evaluation = self.evaluate()
+        means = {k: float(v) / updates for k, v in sums.items()}
+        row = {
+            "epoch": self.epoch,
+            "env_steps": self.buffer.total,
+            "eval_return": evaluation["return"],
+            "eval_return_std": evaluation["return_std"],
+            "eval_violations": evaluation["violations"],
+            "eval_guide_share": evaluation["guide_share"],
+            "train_violations": self.train_violations,
+            "train_episodes": len(finished),
+            "train_return": float(np.mean(finished)) if finished else math.nan,
+            "guide_share": guided_steps / c.steps_per_epoch,
+            "loss_q": means.get("loss_q", math.nan),
+            "loss_pi": means.get("loss_pi", math.nan),
+            "q": means.get("q", math.nan),
+            "alpha": agent.alpha,
+            "loss_xi": means.get("loss_xi", math.nan),
+            "alpha_xi": means.get("alpha_xi", math.nan),
+            "beta": agent.beta if agent.beta is not None else math.nan,
+            "train_steps_per_s": c.steps_per_epoch / train_seconds,
+            "epoch_seconds": time.perf_counter() - t0,
+        }
+        self.epoch += 1
+        self._write_row(row)
+        self._save(start_total)
+        return row
+
+    def evaluate(self) -> dict:
+        """``eval_episodes`` deterministic episodes in lockstep, seeded by run and epoch."""
+        envs = self.eval_envs
+        n = len(envs)
+        base = 1_000_003 * (self.config.seed + 1) + 1009 * self.epoch
+        obs = np.stack([env.reset(seed=base + i)[0] for i, env in enumerate(envs)])
+        returns = np.zeros(n)
+        active = np.ones(n, dtype=bool)
+        violations = guided_steps = steps = 0
+        while active.any():
+            idx = np.flatnonzero(active)
+            lam, ga = self._guide_of(obs[idx])
+            actions, guided = self.agent.act_batch(obs[idx], ga, lam, deterministic=True)
+            guided_steps += int(guided.sum())
+            steps += len(idx)
+            for j, i in enumerate(idx):
+                o, r, term, trunc, info = envs[i].step(actions[j])
+                obs[i] = o
+                returns[i] += r
+                violations += int(info.get("cost", 0.0) > 0)
+                if term or trunc:
+                    active[i] = False
+        return {"return": float(returns.mean()), "return_std": float(returns.std()), "violations": violations,
+                "guide_share": guided_steps / steps}
+
+    # ------------------------------------------------------------ persistence
+    def _write_row(self, row: dict) -> None:
+        with open(self.out / "metrics.csv", "a", newline="") as f:
+            csv.writer(f).writerow([row[k] for k in CSV_COLUMNS])
+        if self.writer is None:
+            self.writer = _tensorboard(self.out)
+        if self.writer:
+            for k in CSV_COLUMNS[2:]:
+                if isinstance(row[k], (int, float)) and not math.isnan(row[k]):
+                    self.writer.add_scalar(k, row[k], row["epoch"])
+
+    def _save(self, start_total: int) -> None:
+        chunk = self.buffer.since(start_total)
+        _atomic_write(self.out / "buffer" / f"chunk_{self.epoch - 1:06d}.npz", lambda f: np.savez(f, **chunk))
+        state = {
+            "epoch": self.epoch,
+            "agent": self.agent.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            "buffer_total": self.buffer.total,
+            "train_violations": self.train_violations,
+            "env": pickle.dumps(self.env),
+            "obs": self.obs, "lam": self.lam, "ga": self.ga,
+            "episode_return": self.episode_return,
+        }
+        _atomic_write(self.out / "checkpoint.pt", lambda f: torch.save(state, f))
+        # Chunks older than the buffer's capacity can never be needed again.
+        keep = math.ceil(self.buffer.capacity / max(1, self.config.steps_per_epoch)) + 1
+        stale = self.out / "buffer" / f"chunk_{self.epoch - 1 - keep:06d}.npz"
+        if stale.exists():
+            stale.unlink()
+
+    def _load(self) -> None:
+        state = torch.load(self.out / "checkpoint.pt", weights_only=False)
+        self.epoch = state["epoch"]
+        self.agent.load_state_dict(state["agent"])
+        self.rng.bit_generator.state = state["rng"]
+        self.train_violations = state["train_violations"]
+        self.env.close()
+        self.env = pickle.loads(state["env"])
+        self.obs, self.lam, self.ga = state["obs"], state["lam"], state["ga"]
+        self.episode_return = state["episode_return"]
+        chunks, have = [], 0
+        for epoch in range(self.epoch - 1, -1, -1):
+            if have >= min(state["buffer_total"], self.buffer.capacity):
+                break
+            with np.load(self.out / "buffer" / f"chunk_{epoch:06d}.npz") as z:
+                chunks.insert(0, {k: z[k] for k in FIELDS})
+            have += len(chunks[0]["rew"])
+        self.buffer.restore(chunks, state["buffer_total"])
+        # Rows of epochs after the checkpoint (a kill between the CSV and the checkpoint).
+        with open(self.out / "metrics.csv", newline="") as f:
+            rows = list(csv.reader(f))
+        kept = [rows[0]] + [r for r in rows[1:] if int(r[0]) < self.epoch]
+        with open(self.out / "metrics.csv", "w", newline="") as f:
+            csv.writer(f).writerows(kept)
+
+    def _progress(self):
+        if not self.config.progress:
+            return None
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return None
+        return tqdm(total=self.epochs, initial=self.epoch, desc=f"{self.config.agent} {self.config.env}", unit="epoch")
+
+    def close(self) -> None:
+        self.env.close()
+        for env in self.eval_envs:
+            env.close()
+        if self.writer:
+            self.writer.close()
+
+
+def _tensorboard(out: Path):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:  # tensorboard is optional
+        return False
+    return SummaryWriter(str(out / "tb"))
+
+
+def versions() -> dict:
+    import platform
+
+    import dm_control
+    import mujoco
+
+    return {
+        "rllg_envs": rllg_envs.__version__, "python": platform.python_version(), "torch": torch.__version__,
+        "gymnasium": gym.__version__, "numpy": np.__version__, "mujoco": mujoco.__version__,
+        "dm_control": getattr(dm_control, "__version__", "unknown"), "machine": platform.machine(),
+    }
+
+
+def train(config: TrainConfig, resume: bool = False) -> list[dict]:
+    trainer = Trainer(config, resume=resume)
+    try:
+        return trainer.run()
+    finally:
+        trainer.close()

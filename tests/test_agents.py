@@ -1,0 +1,230 @@
+"""The agents' hooks on hand-built batches, and their acting policies."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("torch")
+
+from rllg_envs.baselines import networks as nets  # noqa: E402
+from rllg_envs.baselines.agents import AGENTS, make_agent  # noqa: E402
+from rllg_envs.baselines.config import beta_schedule, task_defaults  # noqa: E402
+from rllg_envs.baselines.replay import ReplayBuffer  # noqa: E402
+from rllg_envs.baselines.sac import SACConfig  # noqa: E402
+from rllg_envs.baselines.schedules import Schedule  # noqa: E402
+
+OBS, ACT, B = 3, 2, 8
+
+
+def _config(**extra):
+    return SACConfig(obs_dim=OBS, act_dim=ACT, hidden=(16, 16), batch_size=B, extra={"phi": 0.5, **extra})
+
+
+def _agent(name, beta=1.0, seed=0):
+    return make_agent(name, _config(), Schedule("constant", beta), seed=seed, compile=False)
+
+
+def _batch(next_lam=0.0, lam=1.0, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return {
+        "obs": torch.randn(B, OBS, generator=g),
+        "act": torch.rand(B, ACT, generator=g) * 2 - 1,
+        "rew": torch.randn(B, generator=g),
+        "next_obs": torch.randn(B, OBS, generator=g),
+        "done": torch.zeros(B),
+        "lam": torch.full((B,), lam),
+        "ga": torch.tensor([[1.0, -1.0]]).expand(B, ACT).clone(),
+        "next_lam": torch.full((B,), next_lam),
+        "next_ga": torch.tensor([[-1.0, 0.5]]).expand(B, ACT).clone(),
+    }
+
+
+def _noise(agent, seed=1):
+    g = torch.Generator().manual_seed(seed)
+    return {k: torch.randn(B, ACT, generator=g) for k in agent.noise_keys}
+
+
+def test_agent_names():
+    assert set(AGENTS) == {"sac", "sag", "naive-sag", "pig", "pag", "rg"}
+    with pytest.raises(ValueError, match="unknown agent"):
+        make_agent("dqn", _config(), None, 0, compile=False)
+
+
+def test_sag_critic_target_uses_the_guide_where_trusted():
+    agent = _agent("sag")
+    trusted, hyper = _batch(next_lam=1.0), agent.hyper()
+    action, entropy = agent.next_action(agent.params, trusted, _noise(agent), hyper)
+    torch.testing.assert_close(action, trusted["next_ga"])
+    assert torch.all(entropy == 0)
+    untrusted = _batch(next_lam=0.0)
+    action, entropy = agent.next_action(agent.params, untrusted, _noise(agent), hyper)
+    sac_action, sac_entropy = AGENTS["sac"].next_action(agent, agent.params, untrusted, _noise(agent), hyper)
+    torch.testing.assert_close(action, sac_action)
+    torch.testing.assert_close(entropy, sac_entropy)
+    assert torch.all(entropy != 0)
+
+
+def test_naive_sag_critic_target_ignores_the_guide():
+    agent = _agent("naive-sag")
+    batch = _batch(next_lam=1.0)
+    action, entropy = agent.next_action(agent.params, batch, _noise(agent), agent.hyper())
+    mean, log_std = agent.policy(agent.params, batch["next_obs"])
+    expected, logp = nets.sample_tanh_gaussian(mean, log_std, _noise(agent)["pi_next"])
+    torch.testing.assert_close(action, expected)
+    torch.testing.assert_close(entropy, agent.params["log_alpha"].exp() * logp)
+
+
+def test_terminated_stops_bootstrapping():
+    agent = _agent("sac")
+    batch = _batch()
+    batch["done"] = torch.ones(B)
+    q_params = agent.group("q")
+    # With done = 1 the target is the reward: the loss is that of regressing Q on r.
+    loss, _ = agent.critic_loss(q_params, agent.params, agent.target, batch, _noise(agent), {})
+    q = agent.q_values(q_params, batch["obs"], batch["act"])
+    expected = 0.5 * ((q - batch["rew"]) ** 2).mean(1).sum()
+    torch.testing.assert_close(loss, expected)
+
+
+def test_pig_actor_term_is_lambda_weighted_guide_log_likelihood():
+    agent = _agent("pig", beta=2.0)
+    batch = _batch(lam=1.0)
+    batch["lam"][::2] = 0.0
+    mean, log_std = agent.policy(agent.params, batch["obs"])
+    term = agent.actor_extra_loss(mean, log_std, batch, agent.hyper())
+    # Independent check with torch.distributions on the clamped guide action.
+    a = batch["ga"].clamp(-1 + nets.BOUND_EPS, 1 - nets.BOUND_EPS)
+    u = torch.atanh(a)
+    logp = (torch.distributions.Normal(mean, log_std.exp()).log_prob(u) - torch.log(1 - a**2)).sum(-1)
+    expected = -2.0 * (batch["lam"] * logp).mean()
+    torch.testing.assert_close(term, expected, rtol=1e-4, atol=1e-4)
+
+
+def test_rg_reward_shaping():
+    agent = _agent("rg", beta=0.5)
+    batch = _batch(lam=1.0)
+    batch["lam"][:3] = 0.0
+    shaped = agent.shaped_reward(agent.params, batch, agent.hyper())
+    mean, log_std = agent.policy(agent.params, batch["obs"])
+    metric = nets.log_prob_of_action(mean, log_std, batch["ga"])
+    torch.testing.assert_close(shaped, batch["rew"] + 0.5 * batch["lam"] * metric)
+    torch.testing.assert_close(shaped[:3], batch["rew"][:3])
+
+
+def test_pag_perturbation_is_bounded_by_phi():
+    agent = _agent("pag", beta=1.0)
+    batch = _batch()
+    noise = torch.randn(B, ACT) * 10  # extreme draws
+    xi, logp = agent.perturbation(agent.params, batch["obs"], batch["ga"], noise)
+    assert torch.all(xi.abs() <= agent.phi + 1e-6) and torch.isfinite(logp).all()
+    obs = np.random.default_rng(0).normal(size=(50, OBS)).astype(np.float32)
+    ga = np.random.default_rng(1).uniform(-1, 1, (50, ACT)).astype(np.float32)
+    for beta in (0.3, 1.0):
+        agent.schedule = Schedule("constant", beta)
+        agent.set_epoch(0)
+        actions, guided = agent.act_batch(obs, ga, np.ones(50, np.float32), deterministic=False)
+        assert guided.all()
+        assert np.all(np.abs(actions - ga) <= beta * agent.phi + 1e-6)
+        assert np.all(np.abs(actions) <= 1.0)
+
+
+def test_pag_xi_loss_perturbs_the_guide_action_once():
+    """The ξ loss depends on the stored guide action, never on the executed action."""
+    agent = _agent("pag")
+    batch, noise = _batch(), _noise(agent)
+    xi_params = agent.group("xi")
+    loss, _ = agent.xi_loss(xi_params, agent.params, batch, noise)
+    moved = dict(batch, act=-batch["act"])
+    loss_moved, _ = agent.xi_loss(xi_params, agent.params, moved, noise)
+    torch.testing.assert_close(loss, loss_moved)
+    xi, logp = agent.perturbation(xi_params, batch["obs"], batch["ga"], noise["xi"])
+    q = agent.q_values(agent.params, batch["obs"], (batch["ga"] + xi).clamp(-1, 1)).min(0).values
+    torch.testing.assert_close(loss, (agent.params["xlog_alpha"].exp() * logp - q).mean())
+
+
+def test_pag_critic_target_uses_the_perturbed_guide():
+    agent = _agent("pag", beta=0.5)
+    batch, noise = _batch(next_lam=1.0), _noise(agent)
+    action, entropy = agent.next_action(agent.params, batch, noise, agent.hyper())
+    xi, _ = agent.perturbation(agent.params, batch["next_obs"], batch["next_ga"], noise["xi_next"])
+    torch.testing.assert_close(action, (batch["next_ga"] + 0.5 * xi).clamp(-1, 1))
+    assert torch.all(entropy == 0)
+
+
+def test_switching_agents_act_with_the_guide_where_trusted():
+    obs = np.zeros((4, OBS), np.float32)
+    ga = np.array([[1, -1], [1, -1], [0.5, 0.5], [0.5, 0.5]], np.float32)
+    lam = np.array([1, 0, 1, 0], np.float32)
+    for name in ("sag", "naive-sag"):
+        actions, guided = _agent(name).act_batch(obs, ga, lam, deterministic=True)
+        np.testing.assert_array_equal(guided, [True, False, True, False])
+        np.testing.assert_array_equal(actions[guided], ga[guided])
+    for name in ("sac", "pig", "rg"):
+        actions, guided = _agent(name).act_batch(obs, ga, lam, deterministic=True)
+        assert not guided.any()
+
+
+def test_update_changes_every_trained_parameter_and_keeps_targets_close():
+    for name in AGENTS:
+        agent = _agent(name)
+        before = {k: v.clone() for k, v in agent.params.items()}
+        target_before = {k: v.clone() for k, v in agent.target.items()}
+        agent.config.batch_size = B
+        metrics = agent.update(_batch(next_lam=0.5, lam=1.0))
+        assert all(torch.isfinite(v) for v in metrics.values()), name
+        for k in before:
+            assert not torch.equal(before[k], agent.params[k]), f"{name}: {k} not updated"
+        for k in target_before:  # Polyak: target moves by τ towards the critic
+            expected = target_before[k] + 0.005 * (agent.params[k] - target_before[k])
+            torch.testing.assert_close(agent.target[k], expected)
+
+
+def test_compiled_update_matches_eager():
+    eager = make_agent("pag", _config(), Schedule("constant", 1.0), seed=3, compile=False)
+    compiled = make_agent("pag", _config(), Schedule("constant", 1.0), seed=3, compile=True)
+    for i in range(3):
+        batch = _batch(next_lam=float(i % 2), seed=i)
+        m1, m2 = eager.update(batch), compiled.update(batch)
+        torch.testing.assert_close(m1["loss_q"], m2["loss_q"], rtol=1e-4, atol=1e-5)
+    for k in eager.params:
+        torch.testing.assert_close(eager.params[k], compiled.params[k], rtol=1e-4, atol=1e-5)
+
+
+def test_schedules_follow_the_paper():
+    attractive, safety = task_defaults("RLLG/BallInCup-v0"), task_defaults("RLLG/SafeCartpole-v0")
+    pag_safe = beta_schedule("pag", safety, delta=0.8)
+    assert [pag_safe(e) for e in (0, 49, 50, 100)] == pytest.approx([0.0, 0.0, 0.2, 0.36])
+    assert beta_schedule("pag", attractive)(500) == 1.0
+    pig_att = beta_schedule("pig", attractive, beta=2.0, delta=0.5)
+    assert [pig_att(e) for e in (0, 50, 149)] == pytest.approx([2.0, 1.0, 0.5])
+    assert beta_schedule("pig", safety, beta=0.5)(1000) == 0.5
+    assert beta_schedule("sac", safety) is None
+    with pytest.raises(ValueError):
+        Schedule("cosine", 1.0)
+
+
+def test_replay_buffer_restores_exactly_after_wrapping():
+    buf = ReplayBuffer(2, 1, capacity=7)
+    chunks, total = [], 0
+    for epoch in range(4):  # 4 chunks of 3: the ring wraps
+        for i in range(3):
+            v = float(total)
+            buf.add([v, v], [v], v, [v, v], 0.0, 1.0, [v], 0.0, [v])
+            total += 1
+        chunks.append(buf.since(total - 3))
+    fresh = ReplayBuffer(2, 1, capacity=7)
+    fresh.restore(chunks[-3:], total)
+    for k in buf.data:
+        np.testing.assert_array_equal(fresh.data[k], buf.data[k])
+    assert len(fresh) == 7 and fresh.total == 12
+    rng1, rng2 = np.random.default_rng(0), np.random.default_rng(0)
+    torch.testing.assert_close(buf.sample(5, rng1)["rew"], fresh.sample(5, rng2)["rew"])
+
+
+def test_log_prob_of_boundary_guide_actions_is_finite():
+    mean, log_std = torch.zeros(2, 1), torch.zeros(2, 1)
+    out = nets.log_prob_of_action(mean, log_std, torch.tensor([[1.0], [-1.0]]))
+    assert torch.isfinite(out).all()
+    assert math.isclose(float(out[0]), float(out[1]), rel_tol=1e-6)

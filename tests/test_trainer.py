@@ -1,0 +1,111 @@
+"""The trainer: protocol, learning, safety, resume, determinism and the CLI."""
+
+import csv
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+import toy_tasks  # noqa: E402,F401  (registers Toy/MatchTarget-v0)
+from rllg_envs.baselines.cli import main as cli_main  # noqa: E402
+from rllg_envs.baselines.trainer import TrainConfig, Trainer, train  # noqa: E402
+
+TIMING = {"train_steps_per_s", "epoch_seconds"}
+
+
+def _rows(path):
+    with open(path / "metrics.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_sac_learns_a_small_task(tmp_path):
+    config = TrainConfig(agent="sac", env="Toy/MatchTarget-v0", epochs=3, steps_per_epoch=700, start_steps=200,
+                         hidden=(32, 32), out=str(tmp_path / "run"), compile=False, progress=False)
+    rows = train(config)
+    # Uniform random actions score 10 · 2 · (1/3 + 0.8²/3) ≈ −10.9 per 10-step episode.
+    returns = [r["eval_return"] for r in rows]
+    assert returns[-1] > -1.0 and max(returns) > -1.0, returns
+
+
+def test_sag_on_safe_cartpole_never_violates(tmp_path):
+    config = TrainConfig(agent="sag", env="RLLG/SafeCartpole-v0", epochs=2, steps_per_epoch=1000, start_steps=1000,
+                         eval_episodes=2, out=str(tmp_path / "sag"), compile=False, progress=False)
+    rows = train(config)
+    assert rows[-1]["train_violations"] == 0 and all(r["eval_violations"] == 0 for r in rows)
+    assert 0.0 < rows[-1]["guide_share"] < 1.0
+
+
+def _resume_config(out, epochs):
+    return TrainConfig(agent="pag", env="RLLG/SafeCartpole-v0", seed=4, epochs=epochs, steps_per_epoch=400,
+                       start_steps=300, eval_episodes=1, replay_size=900, out=str(out), compile=False,
+                       progress=False)
+
+
+def test_resume_equals_uninterrupted(tmp_path):
+    train(_resume_config(tmp_path / "full", 4))
+    train(_resume_config(tmp_path / "cut", 2))  # "killed" after epoch 1
+    # A kill between the CSV row and the checkpoint leaves an extra row: resume drops it.
+    with open(tmp_path / "cut" / "metrics.csv", "a") as f:
+        f.write("2,999,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0\n")
+    train(_resume_config(tmp_path / "cut", 4), resume=True)
+    full, cut = _rows(tmp_path / "full"), _rows(tmp_path / "cut")
+    assert len(full) == len(cut) == 4
+    for a, b in zip(full, cut):
+        assert {k: v for k, v in a.items() if k not in TIMING} == {k: v for k, v in b.items() if k not in TIMING}
+    # The replay buffer (900) wrapped: old chunks beyond the capacity were pruned.
+    assert len(list((tmp_path / "cut" / "buffer").glob("*.npz"))) <= 4
+
+
+def test_same_seed_same_results_and_completed_run_is_a_no_op(tmp_path):
+    rows_a = train(_resume_config(tmp_path / "a", 1))
+    rows_b = train(_resume_config(tmp_path / "b", 1))
+    assert {k: v for k, v in rows_a[0].items() if k not in TIMING} == {k: v for k, v in rows_b[0].items() if k not in TIMING}
+    assert train(_resume_config(tmp_path / "a", 1), resume=True) == []
+    with pytest.raises(FileExistsError):
+        Trainer(_resume_config(tmp_path / "a", 1))
+
+
+def test_time_limit_truncation_is_not_stored_as_terminal(tmp_path):
+    config = TrainConfig(agent="sac", env="Toy/MatchTarget-v0", epochs=1, steps_per_epoch=30, batch_size=8,
+                         start_steps=30, out=str(tmp_path / "t"), compile=False, progress=False, eval_episodes=1)
+    trainer = Trainer(config)
+    trainer.run_epoch()
+    assert len(trainer.buffer) == 30 and trainer.buffer.data["done"][:30].sum() == 0
+    trainer.close()
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--agent", "sac", "--env", "RLLG/Nope-v0"], "unknown RLLG task"),
+        (["--agent", "sac", "--env", "RLLG/SafeCartpole-v0", "--phi", "0.5"], "--phi does not apply to agent sac"),
+        (["--agent", "sag", "--env", "RLLG/SafeCartpole-v0", "--beta", "1"], "--beta does not apply"),
+        (["--agent", "pag", "--env", "RLLG/BallInCup-v0", "--delta", "0.8"], "--delta does not apply"),
+        (["--agent", "pag", "--env", "RLLG/BallInCup-v0"], "needs a guide"),
+        (["--agent", "sac", "--env", "RLLG/SafeCartpole-v0", "--epochs", "0"], "epochs must be positive"),
+    ],
+)
+def test_cli_errors(argv, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli_main(["train", *argv, "--out", str(tmp_path / "x"), "--no-compile", "--quiet"])
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_cli_rejects_unknown_agent_names():
+    result = subprocess.run([sys.executable, "-m", "rllg_envs.baselines.cli", "train", "--agent", "dqn", "--env",
+                             "RLLG/SafeCartpole-v0"], capture_output=True, text=True)
+    assert result.returncode == 2 and "invalid choice: 'dqn'" in result.stderr
+
+
+def test_cli_train_writes_metrics(tmp_path, capsys):
+    out = tmp_path / "cli"
+    code = cli_main(["train", "--agent", "pig", "--env", "RLLG/SafeCartpole-v0", "--epochs", "1",
+                     "--steps-per-epoch", "300", "--eval-episodes", "1", "--out", str(out), "--no-compile", "--quiet"])
+    assert code == 0 and "eval return" in capsys.readouterr().out
+    rows = _rows(out)
+    assert len(rows) == 1 and float(rows[0]["beta"]) == 0.5 and np.isfinite(float(rows[0]["loss_q"]))
+    assert (out / "config.json").exists() and (out / "checkpoint.pt").exists()
