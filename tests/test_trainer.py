@@ -95,9 +95,10 @@ def test_cli_errors(argv, message, tmp_path, capsys):
     assert message in capsys.readouterr().err
 
 
-def test_cli_rejects_unknown_agent_names():
+def test_cli_rejects_unknown_agent_names(tmp_path):
+    # Run outside the source tree: the installed package, not the rllg_envs/ folder.
     result = subprocess.run([sys.executable, "-m", "rllg_envs.baselines.cli", "train", "--agent", "dqn", "--env",
-                             "RLLG/SafeCartpole-v0"], capture_output=True, text=True)
+                             "RLLG/SafeCartpole-v0"], capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 2 and "invalid choice: 'dqn'" in result.stderr
 
 
