@@ -152,8 +152,7 @@ class Trainer:
         config = {"train": asdict(self.config), "defaults": asdict(self.defaults), "epochs": self.epochs,
                   "schedule": asdict(self.schedule) if self.schedule else None, "versions": versions()}
         (self.out / "config.json").write_text(json.dumps(config, indent=2, default=str))
-        with open(self.out / "metrics.csv", "w", newline="") as f:
-            csv.writer(f).writerow(CSV_COLUMNS)
+        write_metrics_header(self.out / "metrics.csv")
         self.obs, _ = self.env.reset(seed=self.config.seed)
         self.lam, self.ga = self._guide_of(self.obs)
         self.episode_return = 0.0
@@ -233,33 +232,14 @@ class Trainer:
 
     def evaluate(self) -> dict:
         """``eval_episodes`` deterministic episodes in lockstep, seeded by run and epoch."""
-        envs = self.eval_envs
-        n = len(envs)
-        base = 1_000_003 * (self.config.seed + 1) + 1009 * self.epoch
-        obs = np.stack([env.reset(seed=base + i)[0] for i, env in enumerate(envs)])
-        returns = np.zeros(n)
-        active = np.ones(n, dtype=bool)
-        violations = guided_steps = steps = 0
-        while active.any():
-            idx = np.flatnonzero(active)
-            lam, ga = self._guide_of(obs[idx])
-            actions, guided = self.agent.act_batch(obs[idx], ga, lam, deterministic=True)
-            guided_steps += int(guided.sum())
-            steps += len(idx)
-            for j, i in enumerate(idx):
-                o, r, term, trunc, info = envs[i].step(actions[j])
-                obs[i] = o
-                returns[i] += r
-                violations += int(info.get("cost", 0.0) > 0)
-                if term or trunc:
-                    active[i] = False
-        return {"return": float(returns.mean()), "return_std": float(returns.std()), "violations": violations,
-                "guide_share": guided_steps / steps}
+        return evaluate_episodes(
+            self.eval_envs, lambda obs, ga, lam: self.agent.act_batch(obs, ga, lam, deterministic=True),
+            self._guide_of, self.config.seed, self.epoch,
+        )
 
     # ------------------------------------------------------------ persistence
     def _write_row(self, row: dict) -> None:
-        with open(self.out / "metrics.csv", "a", newline="") as f:
-            csv.writer(f).writerow([row[k] for k in CSV_COLUMNS])
+        append_metrics_row(self.out / "metrics.csv", row)
         if self.writer is None:
             self.writer = _tensorboard(self.out)
         if self.writer:
@@ -327,6 +307,53 @@ class Trainer:
             env.close()
         if self.writer:
             self.writer.close()
+
+
+# --------------------------------------------------------------------------- shared protocol helpers
+# Also used by the benchmark harness's loop for third-party agents (``third_party.py``), so
+# that every agent is evaluated on the same episodes and logged in the same columns.
+
+def evaluate_episodes(envs, act_batch, guide_of, seed: int, epoch: int) -> dict:
+    """One deterministic episode on each of ``envs``, in lockstep, seeded by run and epoch.
+
+    ``act_batch(obs, guide_action, lam) -> (actions, guided)`` acts on the ``(N, obs_dim)``
+    observations of the envs still running (``guided`` may be ``None`` where the agent does
+    not say); ``guide_of(obs) -> (lam, guide_action)``.  Returns the mean and std of the
+    returns, the evaluation safety violations (steps with ``info["cost"] > 0``) and the share
+    of steps where the guide acted (NaN where unknown).
+    """
+    n = len(envs)
+    base = 1_000_003 * (seed + 1) + 1009 * epoch
+    obs = np.stack([env.reset(seed=base + i)[0] for i, env in enumerate(envs)])
+    returns = np.zeros(n)
+    active = np.ones(n, dtype=bool)
+    violations = guided_steps = steps = 0
+    while active.any():
+        idx = np.flatnonzero(active)
+        lam, ga = guide_of(obs[idx])
+        actions, guided = act_batch(obs[idx], ga, lam)
+        guided_steps += math.nan if guided is None else int(np.sum(guided))
+        steps += len(idx)
+        for j, i in enumerate(idx):
+            o, r, term, trunc, info = envs[i].step(actions[j])
+            obs[i] = o
+            returns[i] += r
+            violations += int(info.get("cost", 0.0) > 0)
+            if term or trunc:
+                active[i] = False
+    return {"return": float(returns.mean()), "return_std": float(returns.std()), "violations": violations,
+            "guide_share": guided_steps / steps}
+
+
+def write_metrics_header(path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        csv.writer(f).writerow(CSV_COLUMNS)
+
+
+def append_metrics_row(path: Path, row: dict) -> None:
+    """Append one epoch's row (a dict with every key of ``CSV_COLUMNS``) to ``metrics.csv``."""
+    with open(path, "a", newline="") as f:
+        csv.writer(f).writerow([row[k] for k in CSV_COLUMNS])
 
 
 def _tensorboard(out: Path):
