@@ -1,0 +1,164 @@
+"""Stable-Baselines3 algorithms as benchmark agents: ``rllg bench --agent sb3:SAC``.
+
+:class:`SB3Agent` follows the harness protocol (:mod:`rllg_envs.baselines.third_party`) in
+its "owns the loop" form: each epoch the harness calls ``learn(env, steps)``, which runs
+``model.learn(total_timesteps=steps, reset_num_timesteps=False, callback=...)`` on the
+harness's training env (episodes carry over from epoch to epoch), then the harness
+evaluates ``model.predict(obs, deterministic=True)`` on its own evaluation envs with the
+same episodes and seeds as the reference agents.
+
+Settings, chosen to match the reference agents' protocol (``../shared/specs/agents.md``):
+the task's hidden sizes and activation (``policy_kwargs=dict(net_arch=…,
+activation_fn=…)``, from :func:`~rllg_envs.baselines.config.task_defaults`), and for
+off-policy algorithms batch 256, ``buffer_size`` = the task's replay size,
+``learning_starts`` = the harness's ``start_steps`` (SB3 acts uniformly at random and
+makes no update before it; the reference trainer also acts randomly but starts updating
+once it holds a batch), ``train_freq=1``, ``gradient_steps=1``.  SB3's own defaults
+otherwise (SAC: lr 3e-4, γ 0.99, τ 0.005, automatic entropy with target −|A|, time-limit
+truncation bootstrapped).  SB3 uses one activation for actor and critic, so SafeCartpole's
+tanh Q network is not reproduced.  Any keyword of a sweep's ``--grid`` that is not one of
+``hidden``, ``replay_size``, ``batch_size`` goes to the SB3 constructor unchanged (e.g.
+``--grid learning_rate=1e-3,3e-4``).
+
+Training safety violations are counted by a callback from ``info["cost"]``.  The adapter has
+no ``state_dict``: an interrupted SB3 run starts again from epoch 0 when the sweep resumes
+(saving SB3's replay buffer every epoch would cost more than the epoch).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rllg_envs.baselines.config import task_defaults
+
+
+def _sb3():
+    try:
+        import stable_baselines3
+    except ImportError as err:
+        from rllg_envs.baselines.third_party import AgentLoadError
+
+        raise AgentLoadError(
+            f"sb3 agents need Stable-Baselines3: pip install 'rllg-envs[sb3]' ({err})"
+        ) from None
+    return stable_baselines3
+
+
+def check_algorithm(name: str) -> type:
+    """The SB3 algorithm class called ``name`` (``SAC``, ``TD3``, ``PPO``, …), or a clear error."""
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
+    from rllg_envs.baselines.third_party import AgentLoadError
+
+    sb3 = _sb3()
+    cls = getattr(sb3, name, None)
+    if not (isinstance(cls, type) and issubclass(cls, BaseAlgorithm)):
+        known = sorted(n for n in dir(sb3) if isinstance(getattr(sb3, n), type) and issubclass(getattr(sb3, n), BaseAlgorithm))
+        raise AgentLoadError(f"agent 'sb3:{name}': stable_baselines3 has no algorithm {name!r}; known: {known}")
+    return cls
+
+
+def _activation(name: str):
+    import torch.nn as nn
+
+    return {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}[name]
+
+
+class SB3Agent:
+    """A Stable-Baselines3 algorithm behind the harness protocol (see the module docstring)."""
+
+    uses_guide = False
+
+    def __init__(self, observation_space, action_space, guide, seed, algorithm="SAC", env_id=None,
+                 start_steps=5000, hidden=None, replay_size=None, batch_size=256, policy="MlpPolicy", **sb3_kwargs):
+        import torch
+        from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+        torch.set_num_threads(1)  # as the reference trainer: small matmuls are faster on one thread
+        self.cls = check_algorithm(algorithm)
+        self.observation_space, self.action_space, self.seed = observation_space, action_space, seed
+        d = task_defaults(env_id) if env_id else task_defaults("")
+        policy_kwargs = dict(sb3_kwargs.pop("policy_kwargs", None) or {})
+        policy_kwargs.setdefault("net_arch", list(hidden or d.hidden))
+        policy_kwargs.setdefault("activation_fn", _activation(d.activation))
+        kwargs = {"policy_kwargs": policy_kwargs, "device": "cpu", "verbose": 0, **sb3_kwargs}
+        if issubclass(self.cls, OffPolicyAlgorithm):
+            kwargs.setdefault("buffer_size", int(replay_size or d.replay_size))
+            kwargs.setdefault("batch_size", int(batch_size))
+            kwargs.setdefault("learning_starts", int(start_steps))
+            kwargs.setdefault("train_freq", 1)
+            kwargs.setdefault("gradient_steps", 1)
+        elif batch_size != 256:
+            kwargs.setdefault("batch_size", int(batch_size))
+        self.policy, self.kwargs = policy, kwargs
+        self.model = None
+
+    def _build(self, env) -> None:
+        self.model = self.cls(self.policy, env, seed=self.seed, **self.kwargs)
+
+    # ------------------------------------------------------------ protocol
+    def learn(self, env, steps: int) -> dict:
+        if self.model is None:
+            self._build(env)
+        callback = protocol_callback()
+        self.model.learn(total_timesteps=steps, reset_num_timesteps=False, callback=callback, progress_bar=False)
+        stats = callback.stats()
+        stats["env_steps"] = int(self.model.num_timesteps)
+        if getattr(self.model, "log_ent_coef", None) is not None:  # SAC's automatic temperature
+            stats["alpha"] = float(self.model.log_ent_coef.detach().exp().item())
+        elif getattr(self.model, "ent_coef_tensor", None) is not None:  # SAC with a fixed temperature
+            stats["alpha"] = float(self.model.ent_coef_tensor.item())
+        return stats
+
+    def act_batch(self, obs, deterministic: bool):
+        action, _ = self.model.predict(np.asarray(obs, dtype=np.float32), deterministic=deterministic)
+        return action
+
+    def act(self, obs, deterministic: bool):
+        return self.act_batch(np.asarray(obs, dtype=np.float32)[None], deterministic)[0]
+
+
+_CALLBACK_CLASS = None
+
+
+def protocol_callback():
+    """A fresh SB3 callback that counts training violations, episodes and returns, and
+    averages SB3's logged training losses over the epoch (class built on first use, so
+    importing this module needs no SB3)."""
+    global _CALLBACK_CLASS
+    if _CALLBACK_CLASS is None:
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class ProtocolCallback(BaseCallback):
+            LOSSES = {"train/critic_loss": "loss_q", "train/actor_loss": "loss_pi", "train/value_loss": "loss_q",
+                      "train/policy_gradient_loss": "loss_pi"}
+
+            def __init__(self):
+                super().__init__(verbose=0)
+                self.violations = 0
+                self.returns: list[float] = []
+                self.sums: dict[str, float] = {}
+                self.counts: dict[str, int] = {}
+
+            def _on_step(self) -> bool:
+                for info in self.locals.get("infos", ()):
+                    self.violations += int(info.get("cost", 0.0) > 0)
+                    if "episode" in info:  # Monitor's end-of-episode summary
+                        self.returns.append(float(info["episode"]["r"]))
+                values = self.logger.name_to_value
+                for key, column in self.LOSSES.items():
+                    if key in values:
+                        self.sums[column] = self.sums.get(column, 0.0) + float(values[key])
+                        self.counts[column] = self.counts.get(column, 0) + 1
+                return True
+
+            def stats(self) -> dict:
+                out = {"train_violations": self.violations, "train_episodes": len(self.returns),
+                       "train_return": float(np.mean(self.returns)) if self.returns else math.nan}
+                out.update({k: self.sums[k] / self.counts[k] for k in self.sums})
+                return out
+
+        _CALLBACK_CLASS = ProtocolCallback
+    return _CALLBACK_CLASS()
