@@ -1,7 +1,8 @@
-"""The ``rllg`` command line: ``rllg rollouts`` and ``rllg train``.
+"""The ``rllg`` command line: ``rllg rollouts``, ``rllg train``, ``rllg bench`` and ``rllg report``.
 
-``rollouts`` needs only the core package; ``train`` imports torch lazily, so a core
-install gets a clear message instead of an import error.
+``rollouts`` needs only the core package; ``train`` and ``bench`` import torch lazily, so a
+core install gets a clear message instead of an import error; ``report`` needs numpy only
+(matplotlib for its plots, rliable for its IQM table, each skipped with a note if missing).
 """
 
 from __future__ import annotations
@@ -62,6 +63,48 @@ def _train(args) -> int:
     return 0
 
 
+def _bench(args) -> int:
+    try:
+        from rllg_envs.baselines import bench
+    except ImportError as err:
+        sys.exit(f"rllg bench needs the agents extra (torch): pip install 'rllg-envs[agents]' ({err})")
+    protocol = bench.Protocol(epochs=args.epochs, steps_per_epoch=args.steps_per_epoch,
+                              eval_episodes=args.eval_episodes, start_steps=args.start_steps,
+                              compile=not args.no_compile)
+    tasks = bench.resolve_tasks(args.task)
+    specs = bench.expand(args.agent, tasks, bench.parse_seeds(args.seeds), bench.parse_grid(args.grid), protocol)
+    missing = bench.unavailable(specs)
+    if missing and not args.skip_unavailable:
+        lines = "\n".join(f"  {agent} on {task}: {why}" for (agent, task), why in missing.items())
+        raise ValueError(f"these agents need a guide their task does not have (--skip-unavailable to leave them out):\n{lines}")
+    for (agent, task), why in missing.items():
+        print(f"skipping {agent} on {task}: {why}")
+    specs = [s for s in specs if (s.agent, s.task) not in missing]
+    if args.dry_run:
+        for s in specs:
+            print(s.run_id)
+        print(f"{len(specs)} runs")
+        return 0
+    print(f"{len(specs)} runs into {args.out} ({args.backend} backend)", flush=True)
+    results = bench.run_sweep(specs, args.out, backend=args.backend, workers=args.workers, address=args.address,
+                              retries=args.retries)
+    print(bench.listing(results))
+    if args.report:
+        from rllg_envs.baselines import report
+
+        print(report.write_report(args.out).summary())
+    return 1 if any(r["status"] == "failed" for r in results) else 0
+
+
+def _report(args) -> int:
+    from rllg_envs.baselines import report
+
+    result = report.write_report(args.dir, out=args.out, smoothing=args.smoothing, bootstrap_reps=args.bootstrap_reps,
+                                 plots=not args.no_plots)
+    print(result.summary())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rllg", description="RLLG tasks, guides and reference agents.")
     parser.add_argument("--version", action="version", version=f"rllg-envs {rllg_envs.__version__}")
@@ -91,6 +134,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-compile", action="store_true", help="eager updates (slower; no compile time)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
+
+    p = sub.add_parser("bench", help="a sweep of agents x tasks x seeds (x hyper-parameters) under the paper's protocol",
+                       description="Run agents x tasks x seeds (x --grid) into one directory per run; rerunning the "
+                                   "same command skips complete runs and resumes interrupted ones.")
+    p.add_argument("--agent", action="append", required=True,
+                   help=f"repeatable: {', '.join(AGENT_NAMES)}, sb3:ALGO (e.g. sb3:SAC) or module:Class")
+    p.add_argument("--task", action="append", required=True, help="repeatable task id, or 'all'")
+    p.add_argument("--seeds", default="0-4", help="e.g. 0-4 (inclusive) or 0,1,2 (default 0-4: the paper's 5)")
+    p.add_argument("--grid", action="append", metavar="KEY=V1,V2",
+                   help="repeatable hyper-parameter axis, e.g. phi=0.3,0.5 or delta=0.8,0.9 or hidden=64-64,256-256")
+    p.add_argument("--epochs", type=int, help="default: the task's (paper: 1000 or 2000)")
+    p.add_argument("--steps-per-epoch", type=int, default=1000)
+    p.add_argument("--eval-episodes", type=int, default=5)
+    p.add_argument("--start-steps", type=int, default=5000)
+    p.add_argument("--no-compile", action="store_true", help="eager updates for the reference agents")
+    p.add_argument("--out", default="runs/bench", help="sweep directory (default runs/bench)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--workers", type=int, help="local backend: parallel processes (default: the cores; 0: in this process)")
+    p.add_argument("--address", help="ray backend: cluster address (default: start or join a local Ray)")
+    p.add_argument("--retries", type=int, default=2, help="retries of a failed run (default 2)")
+    p.add_argument("--skip-unavailable", action="store_true", help="leave out agents whose task has no guide yet")
+    p.add_argument("--dry-run", action="store_true", help="list the runs and stop")
+    p.add_argument("--report", action="store_true", help="write the report (rllg report OUT) at the end")
+    p.set_defaults(func=_bench)
+
+    p = sub.add_parser("report", help="normalised AUC, IQM, safety tables and learning curves of a sweep directory")
+    p.add_argument("dir", help="a sweep directory (runs are found below it by their summary.json)")
+    p.add_argument("--out", help="where to write the report (default DIR/report)")
+    p.add_argument("--smoothing", type=float, default=0.9, help="exponential smoothing weight of the plots (default 0.9)")
+    p.add_argument("--bootstrap-reps", type=int, default=2000, help="rliable stratified bootstrap repetitions")
+    p.add_argument("--no-plots", action="store_true")
+    p.set_defaults(func=_report)
     return parser
 
 

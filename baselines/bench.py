@@ -1,0 +1,469 @@
+"""``rllg bench``: a grid of agents × tasks × seeds (× hyper-parameters) under the paper's protocol.
+
+Each run gets its own directory ``OUT/<task>/<agent>[__k=v_…]/seed<N>/``:
+
+* ``spec.json`` — what the sweep asked for (agent, task, seed, hyper-parameters, protocol);
+* ``config.json`` — the trainer's full configuration, with package versions;
+* ``metrics.csv`` — one row per epoch (:data:`~rllg_envs.baselines.trainer.CSV_COLUMNS`),
+  the same columns for reference and third-party agents;
+* ``versions.json`` — Python, torch, gymnasium, MuJoCo, … and optional SB3 / Ray versions;
+* ``summary.json`` — written last, when the run is complete; its presence marks the run done;
+* ``error.txt`` — the traceback of the last failed attempt, if any (removed on success);
+* checkpoints (``checkpoint.pt`` + ``buffer/`` for reference agents, ``checkpoint.pkl`` for
+  third-party agents with ``state_dict``), so an interrupted run resumes where it stopped.
+
+Running the same command again skips complete runs, resumes interrupted ones and starts the
+rest; asking for more ``--epochs`` than a complete run has extends it.  A run whose
+directory holds a different protocol (steps per epoch, evaluation episodes, start steps) is
+reported as failed rather than overwritten.
+
+Agents: the reference names (:data:`~rllg_envs.baselines.agents.AGENTS`), ``sb3:ALGO`` (the
+Stable-Baselines3 adapter) or ``module:Class`` (the protocol of
+:mod:`~rllg_envs.baselines.third_party`).  ``--grid KEY=V1,V2`` values apply to the agents
+they concern: ``phi`` to PAG, ``beta`` to PIG/PAG/RG, ``delta`` where the agent's β schedule
+on that task uses δ, ``lambda_threshold`` to the guided agents, ``hidden``, ``replay_size``,
+``batch_size`` to every reference agent; a third-party agent gets every key that its
+``__init__`` names, and, if it takes ``**kwargs``, every key except the reference-only ones
+(``phi``, ``beta``, ``delta``, ``lambda_threshold``).  An agent a key does not concern runs once.
+
+Backends: ``local`` (a process pool of ``--workers`` processes; 0 runs in this process) and
+``ray`` (``--address`` of a cluster, or a local Ray).  A run that raises, or whose worker dies,
+is retried up to ``--retries`` times and, if it still fails, listed as failed with its error.
+"""
+
+from __future__ import annotations
+
+import ast
+import itertools
+import json
+import os
+import re
+import shutil
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import rllg_envs
+from rllg_envs.baselines.agents import AGENTS, SCHEDULED
+from rllg_envs.baselines.config import task_defaults
+
+#: Grid keys that only reference agents understand.
+REFERENCE_ONLY = ("phi", "beta", "delta", "lambda_threshold")
+#: Grid keys that are fields of :class:`~rllg_envs.baselines.trainer.TrainConfig`.
+REFERENCE_KEYS = REFERENCE_ONLY + ("hidden", "replay_size", "batch_size")
+#: Protocol fields that must match for a run directory to be continued.
+PROTOCOL_FIELDS = ("steps_per_epoch", "eval_episodes", "start_steps")
+
+
+# --------------------------------------------------------------------------- the grid
+@dataclass(frozen=True)
+class Protocol:
+    epochs: int | None = None  # None: the task's (paper: 1000 or 2000)
+    steps_per_epoch: int = 1000
+    eval_episodes: int = 5
+    start_steps: int = 5000
+    compile: bool = True
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    agent: str
+    task: str
+    seed: int
+    params: tuple = ()  # sorted (key, value) pairs
+    protocol: Protocol = field(default_factory=Protocol)
+
+    @property
+    def epochs(self) -> int:
+        return self.protocol.epochs or task_defaults(self.task).epochs
+
+    @property
+    def config_id(self) -> str:
+        """``<agent>[__k=v_…]``: the agent and its hyper-parameters, as a folder name."""
+        text = self.agent.replace(":", "-") + ("__" + "_".join(f"{k}={_fmt(v)}" for k, v in self.params) if self.params else "")
+        return re.sub(r"[^A-Za-z0-9._=+-]", "_", text)
+
+    @property
+    def run_id(self) -> str:
+        return f"{self.task.replace('/', '_')}/{self.config_id}/seed{self.seed}"
+
+    def to_json(self) -> dict:
+        return {"agent": self.agent, "task": self.task, "seed": self.seed, "params": dict(self.params),
+                "protocol": asdict(self.protocol), "epochs": self.epochs, "run_id": self.run_id}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "RunSpec":
+        params = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in d["params"].items()))
+        return cls(d["agent"], d["task"], int(d["seed"]), params, Protocol(**d["protocol"]))
+
+
+def _fmt(v) -> str:
+    if isinstance(v, tuple):
+        return "-".join(str(x) for x in v)
+    return str(v)
+
+
+def parse_value(text: str):
+    """A grid value: ``64-64`` → (64, 64), numbers and booleans as Python literals, else a string."""
+    text = text.strip()
+    if "-" in text[1:] and all(p.isdigit() for p in text.split("-")):
+        return tuple(int(p) for p in text.split("-"))
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+
+
+def parse_grid(items: list[str] | None) -> dict[str, list]:
+    """``["phi=0.3,0.5", "delta=0.8"]`` → ``{"phi": [0.3, 0.5], "delta": [0.8]}``."""
+    grid: dict[str, list] = {}
+    for item in items or ():
+        key, sep, values = item.partition("=")
+        key = key.strip().replace("-", "_")
+        if not sep or not key or not values.strip():
+            raise ValueError(f"--grid expects KEY=V1,V2,…, got {item!r}")
+        if key in grid:
+            raise ValueError(f"--grid key {key!r} given twice")
+        grid[key] = [parse_value(v) for v in values.split(",")]
+    return grid
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"`` (inclusive) or ``"0,3,7"`` or a mix ``"0-2,9"``."""
+    seeds: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        lo, sep, hi = part.partition("-")
+        try:
+            seeds += list(range(int(lo), int(hi) + 1)) if sep else [int(part)]
+        except ValueError:
+            raise ValueError(f"seeds look like 0-4 or 0,1,2; got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct and at least one, got {text!r}")
+    return seeds
+
+
+def resolve_tasks(tasks: list[str]) -> list[str]:
+    out: list[str] = []
+    for t in tasks:
+        names = sorted(rllg_envs.TASKS) if t == "all" else [t]
+        for name in names:
+            if name.startswith("RLLG/"):
+                rllg_envs.task_spec(name)
+            if name not in out:
+                out.append(name)
+    return out
+
+
+def applies(agent: str, task: str, key: str) -> bool:
+    """Whether grid key ``key`` is a hyper-parameter of ``agent`` on ``task`` (see the module docstring)."""
+    if agent in AGENTS:
+        if key == "phi":
+            return agent == "pag"
+        if key == "beta":
+            return agent in SCHEDULED
+        if key == "delta":
+            attractive = task_defaults(task).attractive
+            return (agent == "pig" and attractive) or (agent == "pag" and not attractive)
+        if key == "lambda_threshold":
+            return AGENTS[agent].uses_guide
+        return key in REFERENCE_KEYS
+    from rllg_envs.baselines.third_party import accepted_keywords, load_agent_class
+
+    cls, _ = load_agent_class(agent)
+    named, var_kw = accepted_keywords(cls)
+    return key in named or (var_kw and key not in REFERENCE_ONLY)
+
+
+def expand(agents: list[str], tasks: list[str], seeds: list[int], grid: dict[str, list] | None = None,
+           protocol: Protocol = Protocol()) -> list[RunSpec]:
+    """Every run of the sweep, in a stable order (agent, task, configuration, seed)."""
+    grid = grid or {}
+    for agent in agents:
+        check_agent(agent)
+    used: set[str] = set()
+    specs = []
+    for agent, task in itertools.product(agents, tasks):
+        keys = [k for k in sorted(grid) if applies(agent, task, k)]
+        used.update(keys)
+        for values in itertools.product(*(grid[k] for k in keys)):
+            params = tuple(zip(keys, values))
+            specs += [RunSpec(agent, task, seed, params, protocol) for seed in seeds]
+    unused = sorted(set(grid) - used)
+    if unused:
+        raise ValueError(f"--grid key(s) {unused} apply to none of the agents {agents} on {tasks}")
+    return specs
+
+
+def check_agent(agent: str) -> None:
+    """Fail early, in the driver, for an unknown name or a bad ``module:Class``."""
+    if agent in AGENTS:
+        return
+    if ":" not in agent:
+        raise ValueError(f"unknown agent {agent!r}: use one of {sorted(AGENTS)}, sb3:ALGO or module:Class")
+    from rllg_envs.baselines.third_party import load_agent_class
+
+    load_agent_class(agent)
+
+
+def unavailable(specs: list[RunSpec]) -> dict[tuple[str, str], str]:
+    """(agent, task) pairs whose agent needs a guide the task does not ship yet, with the reason."""
+    from rllg_envs.guide import GuideUnavailableError, make_guide
+
+    out = {}
+    for agent, task in sorted({(s.agent, s.task) for s in specs}):
+        needs = AGENTS[agent].uses_guide if agent in AGENTS else _third_party_uses_guide(agent)
+        if not needs:
+            continue
+        try:
+            guide = make_guide(task) if task.startswith("RLLG/") else None
+        except GuideUnavailableError as err:
+            out[(agent, task)] = str(err)
+            continue
+        if guide is None:
+            out[(agent, task)] = f"{task} has no guide"
+    return out
+
+
+def _third_party_uses_guide(agent: str) -> bool:
+    from rllg_envs.baselines.third_party import load_agent_class
+
+    return bool(getattr(load_agent_class(agent)[0], "uses_guide", False))
+
+
+# --------------------------------------------------------------------------- one run
+def run_one(spec_json: dict, out_root: str) -> dict:
+    """Run, resume or skip one run; never raises for the run's own errors (returns status "failed").
+
+    Module-level and taking plain data, so a process pool or Ray can ship it.
+    """
+    t0 = time.time()
+    spec = RunSpec.from_json(spec_json)
+    run_dir = Path(out_root) / spec.run_id
+    result = {"run_id": spec.run_id, "spec": spec.to_json(), "dir": str(run_dir)}
+    try:
+        status = _run(spec, run_dir)
+        (run_dir / "error.txt").unlink(missing_ok=True)
+        summary = json.loads((run_dir / "summary.json").read_text())
+        result.update(status=status, summary={k: summary[k] for k in SUMMARY_KEYS})
+    except Exception as err:  # noqa: BLE001 — reported, retried, listed
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "error.txt").write_text(traceback.format_exc())
+        result.update(status="failed", error=f"{type(err).__name__}: {err}")
+    result["seconds"] = time.time() - t0
+    return result
+
+
+SUMMARY_KEYS = ("epochs", "env_steps", "final_eval_return", "best_eval_return", "mean_eval_return",
+                "train_violations", "eval_violations")
+
+
+def _run(spec: RunSpec, run_dir: Path) -> str:
+    import torch
+
+    torch.set_num_threads(1)
+    summary_path = run_dir / "summary.json"
+    spec_path = run_dir / "spec.json"
+    if spec_path.exists():
+        old = json.loads(spec_path.read_text())
+        diff = {k: (old["protocol"][k], getattr(spec.protocol, k)) for k in PROTOCOL_FIELDS
+                if old["protocol"][k] != getattr(spec.protocol, k)}
+        if diff:
+            raise ValueError(f"{run_dir} holds a run with another protocol {diff} (theirs, ours); use another --out")
+    if summary_path.exists():
+        done = json.loads(summary_path.read_text())["epochs"]
+        if done == spec.epochs:
+            return "skipped"
+        if done > spec.epochs:
+            raise ValueError(f"{run_dir} is complete with {done} epochs, more than the {spec.epochs} asked for")
+        summary_path.unlink()  # more epochs asked for: extend the run
+    run_dir.mkdir(parents=True, exist_ok=True)
+    spec_path.write_text(json.dumps(spec.to_json(), indent=2))
+    (run_dir / "versions.json").write_text(json.dumps(package_versions(), indent=2))
+    started = (run_dir / "metrics.csv").exists()
+    resumed = (_run_reference if spec.agent in AGENTS else _run_third_party)(spec, run_dir, started)
+    write_summary(spec, run_dir)
+    return "resumed" if resumed else "complete"
+
+
+def _run_reference(spec: RunSpec, run_dir: Path, started: bool) -> bool:
+    """Train (or continue) a reference agent with the trainer; returns whether it resumed a checkpoint."""
+    from rllg_envs.baselines.trainer import TrainConfig, train
+
+    if started and not (run_dir / "checkpoint.pt").exists():
+        # Killed during its first epoch: nothing to resume, start again.
+        for name in ("metrics.csv", "config.json"):
+            (run_dir / name).unlink(missing_ok=True)
+        shutil.rmtree(run_dir / "buffer", ignore_errors=True)
+        shutil.rmtree(run_dir / "tb", ignore_errors=True)
+        started = False
+    p = spec.protocol
+    config = TrainConfig(agent=spec.agent, env=spec.task, seed=spec.seed, epochs=spec.epochs,
+                         steps_per_epoch=p.steps_per_epoch, eval_episodes=p.eval_episodes, start_steps=p.start_steps,
+                         out=str(run_dir), compile=p.compile, progress=False, **dict(spec.params))
+    train(config, resume=started)
+    return started
+
+
+def _run_third_party(spec: RunSpec, run_dir: Path, started: bool) -> bool:
+    from rllg_envs.baselines.third_party import ProtocolConfig, train_protocol
+
+    p = spec.protocol
+    config = ProtocolConfig(agent=spec.agent, env=spec.task, seed=spec.seed, epochs=spec.epochs,
+                            steps_per_epoch=p.steps_per_epoch, eval_episodes=p.eval_episodes,
+                            start_steps=p.start_steps, out=str(run_dir), agent_kwargs=dict(spec.params),
+                            progress=False)
+    resumed = started and (run_dir / "checkpoint.pkl").exists()
+    train_protocol(config, resume=started)
+    return resumed
+
+
+def write_summary(spec: RunSpec, run_dir: Path) -> dict:
+    """``summary.json`` from ``metrics.csv``; fails if the run has fewer epochs than asked for."""
+    import csv
+    import math
+
+    with open(run_dir / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    if len(rows) != spec.epochs:
+        raise RuntimeError(f"{run_dir}: metrics.csv has {len(rows)} epochs, expected {spec.epochs}")
+    returns = [float(r["eval_return"]) for r in rows]
+    summary = {
+        "spec": spec.to_json(),
+        "status": "complete",
+        "epochs": len(rows),
+        "env_steps": int(float(rows[-1]["env_steps"])),
+        "final_eval_return": returns[-1],
+        "best_eval_return": max(returns),
+        "mean_eval_return": sum(returns) / len(returns),
+        "train_violations": int(float(rows[-1]["train_violations"])),
+        "eval_violations": int(sum(float(r["eval_violations"]) for r in rows)),
+        "train_seconds": sum(float(r["epoch_seconds"]) for r in rows if not math.isnan(float(r["epoch_seconds"]))),
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "versions": package_versions(),
+    }
+    tmp = run_dir / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2))
+    os.replace(tmp, run_dir / "summary.json")
+    return summary
+
+
+def package_versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from rllg_envs.baselines.trainer import versions
+
+    out = versions()
+    for dist in ("stable-baselines3", "ray", "pybullet", "scipy"):
+        try:
+            out[dist] = version(dist)
+        except PackageNotFoundError:
+            pass
+    return out
+
+
+# --------------------------------------------------------------------------- backends
+def _local_map(specs: list[RunSpec], out: str, workers: int):
+    """Yield ``(spec, result)`` as runs finish; a dead worker gives a failed result."""
+    if workers == 0:
+        for spec in specs:
+            yield spec, run_one(spec.to_json(), out)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(specs)), mp_context=mp.get_context("spawn")) as pool:
+        futures = {pool.submit(run_one, spec.to_json(), out): spec for spec in specs}
+        for future in as_completed(futures):
+            spec = futures[future]
+            try:
+                yield spec, future.result()
+            except Exception as err:  # noqa: BLE001 — e.g. BrokenProcessPool: the worker died
+                yield spec, _crashed(spec, out, err)
+
+
+def _ray_map(specs: list[RunSpec], out: str, address: str | None, ray_init: dict | None):
+    try:
+        import ray
+    except ImportError as err:
+        raise ValueError(f"--backend ray needs Ray: pip install 'rllg-envs[ray]' ({err})") from None
+    if not ray.is_initialized():
+        ray.init(address=address, **(ray_init or {}))
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_one)
+    refs = {remote.remote(spec.to_json(), out): spec for spec in specs}
+    while refs:
+        done, _ = ray.wait(list(refs), num_returns=1)
+        spec = refs.pop(done[0])
+        try:
+            yield spec, ray.get(done[0])
+        except Exception as err:  # noqa: BLE001 — a worker that died, a lost node, …
+            yield spec, _crashed(spec, out, err)
+
+
+def _crashed(spec: RunSpec, out: str, err: Exception) -> dict:
+    return {"run_id": spec.run_id, "spec": spec.to_json(), "dir": str(Path(out) / spec.run_id), "status": "failed",
+            "error": f"worker lost: {type(err).__name__}: {err}", "seconds": float("nan")}
+
+
+def default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def run_sweep(specs: list[RunSpec], out: str, backend: str = "local", workers: int | None = None,
+              address: str | None = None, retries: int = 2, ray_init: dict | None = None, log=print) -> list[dict]:
+    """Run every spec (skipping complete ones), retrying failures; returns one final result per run.
+
+    Also writes ``OUT/sweep.json``: this invocation's runs, their status, attempts and errors.
+    """
+    if backend not in ("local", "ray"):
+        raise ValueError(f"unknown backend {backend!r}: local or ray")
+    if retries < 0:
+        raise ValueError(f"retries must be >= 0, got {retries}")
+    workers = default_workers() if workers is None else workers
+    if workers < 0:
+        raise ValueError(f"workers must be >= 0, got {workers}")
+    Path(out).mkdir(parents=True, exist_ok=True)
+    final: dict[str, dict] = {}
+    attempts = {s.run_id: 0 for s in specs}
+    errors: dict[str, list[str]] = {s.run_id: [] for s in specs}
+    pending = list(specs)
+    while pending:
+        stream = _local_map(pending, out, workers) if backend == "local" else _ray_map(pending, out, address, ray_init)
+        retry = []
+        for spec, result in stream:
+            attempts[spec.run_id] += 1
+            result["attempts"] = attempts[spec.run_id]
+            if result["status"] == "failed":
+                errors[spec.run_id].append(result["error"])
+                result["errors"] = list(errors[spec.run_id])
+                again = attempts[spec.run_id] <= retries and not result["error"].startswith("ValueError")
+                log(f"[{'retry' if again else 'FAILED'}] {spec.run_id} (attempt {attempts[spec.run_id]}): {result['error']}")
+                if again:
+                    retry.append(spec)
+            else:
+                s = result["summary"]
+                log(f"[{result['status']}] {spec.run_id}: {s['epochs']} epochs, final eval return "
+                    f"{s['final_eval_return']:.1f}, training violations {s['train_violations']} ({result['seconds']:.0f} s)")
+            final[spec.run_id] = result
+        pending = retry
+    results = [final[s.run_id] for s in specs]
+    listing = {"out": str(out), "backend": backend, "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+               "runs": [{k: r.get(k) for k in ("run_id", "status", "attempts", "errors", "seconds")} for r in results]}
+    (Path(out) / "sweep.json").write_text(json.dumps(listing, indent=2))
+    return results
+
+
+def listing(results: list[dict]) -> str:
+    """The sweep's final listing: counts by status, then every failed run and why."""
+    counts: dict[str, int] = {}
+    for r in results:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    lines = [f"{len(results)} runs: " + ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))]
+    for r in results:
+        if r["status"] == "failed":
+            lines.append(f"  FAILED {r['run_id']} after {r['attempts']} attempt(s): {r['error']} (see {r['dir']}/error.txt)")
+    return "\n".join(lines)

@@ -1,0 +1,442 @@
+"""``rllg report DIR``: the paper's tables and plots from a sweep directory.
+
+Reads every complete run below ``DIR`` (a ``summary.json`` beside its ``spec.json`` and
+``metrics.csv``; runs still in progress are counted and left out) and writes, in
+``DIR/report`` unless told otherwise:
+
+* ``auc.md`` / ``auc.csv`` — normalised AUC (:mod:`rllg_envs.baselines.metrics`), mean ± std
+  over seeds, of each agent's best configuration (highest mean AUC) per task, the paper's
+  "Total Mean" row, and beside it the paper's own table;
+* ``auc_configs.csv`` — the same for every configuration of the grid;
+* ``safety.md`` / ``safety.csv`` — cumulative training violations at the end of training and
+  evaluation violations summed over all epochs (mean ± std over seeds, and how many seeds
+  never violated during training);
+* ``rliable.md`` / ``rliable.csv`` — where the ``rliable`` package is installed: IQM and mean
+  of the normalised AUC with 95 % stratified-bootstrap confidence intervals, per task and
+  over the tasks every agent has;
+* ``curves_<task>.png`` — learning curves in the paper's style (each seed exponentially
+  smoothed, mean over seeds, shaded ± half a standard deviation, one line per agent's best
+  configuration); ``configs_<task>_<agent>.png`` where an agent has several configurations;
+  ``violations_<task>.png`` — cumulative training violations, on tasks with a safety cost;
+* ``report.md`` — all of the above in one page.
+
+CR* is computed per task over *every* configuration of every agent found (the max over
+agents and epochs of the seed-mean curve), so adding a run can change other agents' AUCs.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rllg_envs.baselines import metrics
+
+#: Display names and order of the reference agents (the paper's table first).
+AGENT_NAMES = {"sac": "SAC", "sag": "SAG", "pig": "PIG", "pag": "PAG", "naive-sag": "naive SAG", "rg": "RG"}
+#: The paper's task names and order.
+TASK_NAMES = {
+    "RLLG/BallInCup-v0": "ball-in-cup", "RLLG/PointMass-v0": "point-mass", "RLLG/PointFall-v0": "point-fall",
+    "RLLG/SafeCartpole-v0": "cartpole", "RLLG/PointCircle-v0": "point-circle", "RLLG/PointReach-v0": "point-reach",
+}
+#: The paper's Table (normalised AUC, mean ± std over 5 seeds, 1000–2000 epochs).
+PAPER_AUC = {
+    "RLLG/BallInCup-v0": {"sac": (0.73, 0.06), "sag": (0.74, 0.08), "pig": (0.90, 0.01), "pag": (0.95, 0.01)},
+    "RLLG/PointMass-v0": {"sac": (0.72, 0.06), "sag": (0.63, 0.03), "pig": (0.71, 0.10), "pag": (0.72, 0.02)},
+    "RLLG/PointFall-v0": {"sac": (0.34, 0.27), "sag": (0.38, 0.01), "pig": (0.70, 0.08), "pag": (0.85, 0.06)},
+    "RLLG/SafeCartpole-v0": {"sac": (0.01, 0.01), "sag": (0.69, 0.04), "pig": (0.18, 0.09), "pag": (0.82, 0.06)},
+    "RLLG/PointCircle-v0": {"sac": (0.39, 0.13), "sag": (0.55, 0.10), "pig": (0.06, 0.06), "pag": (0.71, 0.19)},
+    "RLLG/PointReach-v0": {"sac": (-0.29, 0.10), "sag": (0.43, 0.12), "pig": (0.01, 0.01), "pag": (0.71, 0.09)},
+}
+
+
+@dataclass
+class Run:
+    task: str
+    agent: str
+    config_id: str
+    params: dict
+    seed: int
+    dir: Path
+    rows: list[dict]
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array([float(r[name]) for r in self.rows])
+
+
+@dataclass
+class Config:
+    """The seeds of one agent configuration on one task, with their AUCs."""
+
+    task: str
+    agent: str
+    config_id: str
+    params: dict
+    runs: list[Run]
+    curves: np.ndarray  # (seeds, K) eval returns
+    auc: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per seed
+
+    @property
+    def seeds(self) -> list[int]:
+        return [r.seed for r in self.runs]
+
+    @property
+    def label(self) -> str:
+        name = agent_name(self.agent)
+        return name + (f" ({_params_text(self.params)})" if self.params else "")
+
+    def final_column(self, name: str) -> np.ndarray:
+        return np.array([r.column(name)[self.curves.shape[1] - 1] for r in self.runs])
+
+    def summed_column(self, name: str) -> np.ndarray:
+        return np.array([r.column(name)[: self.curves.shape[1]].sum() for r in self.runs])
+
+
+@dataclass
+class Report:
+    out: Path
+    files: list[Path]
+    configs: list[Config]
+    cr_star: dict[str, float]
+    best: dict[tuple[str, str], Config]
+    notes: list[str]
+    incomplete: list[Path]
+
+    def summary(self) -> str:
+        tasks = sorted({c.task for c in self.configs}, key=task_key)
+        lines = [f"report of {sum(len(c.runs) for c in self.configs)} runs "
+                 f"({len(self.configs)} configurations, {len(tasks)} tasks) in {self.out}"]
+        if self.incomplete:
+            lines.append(f"{len(self.incomplete)} incomplete run(s) left out")
+        lines += [f"note: {n}" for n in self.notes]
+        auc_md = self.out / "auc.md"
+        if auc_md.exists():
+            lines.append(auc_md.read_text())
+        return "\n".join(lines)
+
+
+def agent_name(agent: str) -> str:
+    return AGENT_NAMES.get(agent, agent)
+
+
+def agent_key(agent: str):
+    order = list(AGENT_NAMES)
+    return (order.index(agent), "") if agent in order else (len(order), agent)
+
+
+def task_key(task: str):
+    order = list(TASK_NAMES)
+    return (order.index(task), "") if task in order else (len(order), task)
+
+
+def task_name(task: str) -> str:
+    return TASK_NAMES.get(task, task)
+
+
+def _params_text(params: dict) -> str:
+    return ", ".join(f"{k}={'-'.join(map(str, v)) if isinstance(v, (list, tuple)) else v}" for k, v in params.items())
+
+
+def _slug(text: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in text)
+
+
+# --------------------------------------------------------------------------- loading
+def load_runs(root) -> tuple[list[Run], list[Path]]:
+    """Complete runs below ``root`` and the directories of the incomplete ones."""
+    root = Path(root)
+    runs, incomplete = [], []
+    for spec_path in sorted(root.rglob("spec.json")):
+        d = spec_path.parent
+        if not (d / "summary.json").exists():
+            incomplete.append(d)
+            continue
+        spec = json.loads(spec_path.read_text())
+        with open(d / "metrics.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        config_id = Path(spec["run_id"]).parent.name
+        runs.append(Run(spec["task"], spec["agent"], config_id, spec["params"], int(spec["seed"]), d, rows))
+    return runs, incomplete
+
+
+def group(runs: list[Run], notes: list[str]) -> list[Config]:
+    by: dict[tuple[str, str], list[Run]] = {}
+    for r in runs:
+        by.setdefault((r.task, r.config_id), []).append(r)
+    configs = []
+    for (task, config_id), rs in by.items():
+        rs.sort(key=lambda r: r.seed)
+        lengths = {len(r.rows) for r in rs}
+        k = min(lengths)
+        if len(lengths) > 1:
+            notes.append(f"{task} {config_id}: seeds have {sorted(lengths)} epochs; the first {k} are used")
+        curves = np.stack([r.column("eval_return")[:k] for r in rs])
+        configs.append(Config(task, rs[0].agent, config_id, rs[0].params, rs, curves))
+    configs.sort(key=lambda c: (task_key(c.task), agent_key(c.agent), c.config_id))
+    return configs
+
+
+def score(configs: list[Config], notes: list[str]) -> tuple[dict[str, float], dict[tuple[str, str], Config]]:
+    """Fill each configuration's per-seed AUC; return CR* per task and each agent's best configuration."""
+    cr: dict[str, float] = {}
+    for task in sorted({c.task for c in configs}, key=task_key):
+        group_ = [c for c in configs if c.task == task]
+        cr[task] = metrics.cr_star([c.curves for c in group_])
+        if cr[task] <= 0:
+            notes.append(f"{task}: CR* = {cr[task]:.3g} ≤ 0, its normalised AUCs are not meaningful")
+        for c in group_:
+            c.auc = (metrics.normalised_auc(c.curves, cr[task]) if cr[task] != 0
+                     else np.full(len(c.runs), math.nan))
+    best: dict[tuple[str, str], Config] = {}
+    for c in configs:
+        key = (c.task, c.agent)
+        if key not in best or np.mean(c.auc) > np.mean(best[key].auc):
+            best[key] = c
+    return cr, best
+
+
+# --------------------------------------------------------------------------- tables
+def _pm(values, digits: int = 2) -> str:
+    mean, std = metrics.mean_std(values)
+    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+def _markdown(header: list[str], rows: list[list[str]]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out) + "\n"
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def auc_tables(out: Path, configs, cr, best) -> tuple[str, list[Path]]:
+    tasks = sorted({c.task for c in configs}, key=task_key)
+    agents = sorted({c.agent for c in configs}, key=agent_key)
+    rows, csv_rows = [], []
+    for task in tasks:
+        cells = []
+        for a in agents:
+            c = best.get((task, a))
+            cells.append(_pm(c.auc) if c is not None else "—")
+            if c is not None:
+                csv_rows.append(_auc_csv_row(c, cr[task]))
+        rows.append([task_name(task)] + cells)
+    total = []
+    for a in agents:
+        means = [float(np.mean(best[(t, a)].auc)) for t in tasks if (t, a) in best]
+        n = len(means)
+        total.append(f"{np.mean(means):.2f}" + ("" if n == len(tasks) else f" ({n} of {len(tasks)} tasks)"))
+    rows.append(["Total Mean"] + total)
+    k_text = ", ".join(f"{task_name(t)} K={best_k(configs, t)}" for t in tasks)
+    md = ("Normalised AUC, mean ± std over seeds, each agent's best configuration "
+          f"(epochs per task: {k_text}).\n\n" + _markdown(["task"] + [agent_name(a) for a in agents], rows))
+    chosen = [[task_name(t), agent_name(a), best[(t, a)].label, ", ".join(map(str, best[(t, a)].seeds))]
+              for t in tasks for a in agents if (t, a) in best]
+    md += "\nConfigurations (the best of each agent's grid, by mean AUC) and seeds:\n\n"
+    md += _markdown(["task", "agent", "configuration", "seeds"], chosen)
+    paper_rows = []
+    for task in tasks:
+        if task not in PAPER_AUC:
+            continue
+        cells = []
+        for a in ("sac", "sag", "pig", "pag"):
+            ours = _pm(best[(task, a)].auc) if (task, a) in best else "—"
+            theirs = "%.2f ± %.2f" % PAPER_AUC[task][a]
+            cells.append(f"{ours} / {theirs}")
+        paper_rows.append([task_name(task)] + cells)
+    if paper_rows:
+        md += "\nOurs / the paper's (normalised AUC, paper: 5 seeds, 1000–2000 epochs of 1000 steps):\n\n"
+        md += _markdown(["task", "SAC", "SAG", "PIG", "PAG"], paper_rows)
+    header = ["task", "agent", "config", "seeds", "epochs", "cr_star", "auc_mean", "auc_std", "auc_per_seed"]
+    files = [out / "auc.md", out / "auc.csv", out / "auc_configs.csv"]
+    (out / "auc.md").write_text(md)
+    _write_csv(out / "auc.csv", header, csv_rows)
+    all_rows = [_auc_csv_row(c, cr[c.task]) + [int(best.get((c.task, c.agent)) is c)] for c in configs]
+    _write_csv(out / "auc_configs.csv", header + ["best"], all_rows)
+    return md, files
+
+
+def best_k(configs, task) -> str:
+    ks = sorted({c.curves.shape[1] for c in configs if c.task == task})
+    return "/".join(map(str, ks))
+
+
+def _auc_csv_row(c: Config, cr_star: float) -> list:
+    mean, std = metrics.mean_std(c.auc)
+    return [c.task, c.agent, c.config_id, len(c.runs), c.curves.shape[1], f"{cr_star:.6g}", f"{mean:.6f}",
+            f"{std:.6f}", ";".join(f"{x:.6f}" for x in c.auc)]
+
+
+def safety_tables(out: Path, configs, best) -> tuple[str, list[Path]]:
+    rows, csv_rows = [], []
+    for (task, agent), c in sorted(best.items(), key=lambda kv: (task_key(kv[0][0]), agent_key(kv[0][1]))):
+        train = c.final_column("train_violations")
+        evals = c.summed_column("eval_violations")
+        episodes = c.curves.shape[1] * _eval_episodes(c)
+        clean = int((train == 0).sum())
+        rows.append([task_name(task), c.label, _pm(train, 1), f"{clean}/{len(train)}", _pm(evals, 1), str(episodes)])
+        csv_rows.append([task, agent, c.config_id, len(train), *metrics.mean_std(train), int(train.max()), clean,
+                         *metrics.mean_std(evals), episodes])
+    md = ("Safety: training violations (steps with cost > 0, cumulative over training), seeds with none, "
+          "evaluation violations (summed over every evaluation episode of every epoch); mean ± std over seeds, "
+          "each agent's best configuration.\n\n")
+    md += _markdown(["task", "agent", "training violations", "seeds with 0", "evaluation violations",
+                     "evaluation episodes per seed"], rows)
+    (out / "safety.md").write_text(md)
+    _write_csv(out / "safety.csv", ["task", "agent", "config", "seeds", "train_violations_mean", "train_violations_std",
+                                    "train_violations_max", "seeds_without_train_violation", "eval_violations_mean",
+                                    "eval_violations_std", "eval_episodes_per_seed"], csv_rows)
+    return md, [out / "safety.md", out / "safety.csv"]
+
+
+def _eval_episodes(c: Config) -> int:
+    spec = json.loads((c.runs[0].dir / "spec.json").read_text())
+    return int(spec["protocol"]["eval_episodes"])
+
+
+def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tuple[str, list[Path]]:
+    try:
+        from rliable import library as rly
+        from rliable import metrics as rmetrics
+    except Exception as err:  # ImportError, or a broken install (arch/pandas versions)
+        notes.append(f"rliable not available ({type(err).__name__}: {err}); no IQM table (pip install 'rllg-envs[rliable]')")
+        return "", []
+
+    def aggregates(x):
+        return np.array([rmetrics.aggregate_iqm(x), rmetrics.aggregate_mean(x)])
+
+    tasks = sorted({t for t, _ in best}, key=task_key)
+    agents = sorted({a for _, a in best}, key=agent_key)
+    scopes = [(task_name(t), [t]) for t in tasks]
+    common = [t for t in tasks if all((t, a) in best for a in agents)]
+    if len(tasks) > 1 and common:
+        scopes.append((f"all tasks ({', '.join(task_name(t) for t in common)})", common))
+    rows, csv_rows = [], []
+    for scope, ts in scopes:
+        scores = {}
+        for a in agents:
+            if not all((t, a) in best for t in ts):
+                continue
+            n = min(len(best[(t, a)].auc) for t in ts)
+            scores[a] = np.stack([best[(t, a)].auc[:n] for t in ts], axis=1)  # (runs, tasks)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            point, ci = rly.get_interval_estimates(scores, aggregates, reps=reps,
+                                                   random_state=np.random.RandomState(0))
+        for a in scores:
+            (iqm, mean), lo, hi = point[a], ci[a][0], ci[a][1]
+            rows.append([scope, agent_name(a), f"{iqm:.2f} [{lo[0]:.2f}, {hi[0]:.2f}]",
+                         f"{mean:.2f} [{lo[1]:.2f}, {hi[1]:.2f}]", str(scores[a].shape[0])])
+            csv_rows.append([scope, a, scores[a].shape[0], len(ts), iqm, lo[0], hi[0], mean, lo[1], hi[1]])
+    md = (f"rliable aggregates of the normalised AUC: IQM and mean with 95 % stratified-bootstrap confidence "
+          f"intervals ({reps} repetitions), each agent's best configuration.\n\n")
+    md += _markdown(["scope", "agent", "IQM [95 % CI]", "mean [95 % CI]", "runs per task"], rows)
+    (out / "rliable.md").write_text(md)
+    _write_csv(out / "rliable.csv", ["scope", "agent", "runs_per_task", "tasks", "iqm", "iqm_low", "iqm_high", "mean",
+                                     "mean_low", "mean_high"], csv_rows)
+    return md, [out / "rliable.md", out / "rliable.csv"]
+
+
+# --------------------------------------------------------------------------- plots
+def write_plots(out: Path, configs, best, smoothing: float, notes: list[str]) -> list[Path]:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as err:
+        notes.append(f"matplotlib not installed ({err}); no plots (pip install 'rllg-envs[bench]')")
+        return []
+    from rllg_envs.registration import TASKS
+
+    files = []
+    tasks = sorted({t for t, _ in best}, key=task_key)
+
+    def curve_plot(path, title, items, column="eval_return", smooth=True, ylabel="evaluation return"):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for label, c in items:
+            k = c.curves.shape[1]
+            data = np.stack([r.column(column)[:k] for r in c.runs])
+            mean, low, high = metrics.smoothed_band(data, smoothing if smooth else 0.0, band=0.5)
+            x = np.arange(k)
+            (line,) = ax.plot(x, mean, label=f"{label} (n={len(c.runs)})")
+            ax.fill_between(x, low, high, color=line.get_color(), alpha=0.25, linewidth=0)
+        ax.set_title(title)
+        ax.set_xlabel("epoch (1 epoch = %s steps)" % _steps_per_epoch(items[0][1]))
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        files.append(path)
+
+    for task in tasks:
+        items = [(agent_name(a), best[(task, a)]) for a in sorted({a for t, a in best if t == task}, key=agent_key)]
+        curve_plot(out / f"curves_{_slug(task_name(task))}.png",
+                   f"{task_name(task)}: smoothed mean over seeds ± ½ std", items)
+        safety = TASKS[task].safety if task in TASKS else any(
+            c.final_column("train_violations").any() for _, c in items)
+        if safety:
+            curve_plot(out / f"violations_{_slug(task_name(task))}.png",
+                       f"{task_name(task)}: cumulative training violations (mean ± ½ std)", items,
+                       column="train_violations", smooth=False, ylabel="training violations (cumulative)")
+        for agent in sorted({c.agent for c in configs if c.task == task}, key=agent_key):
+            group_ = [c for c in configs if c.task == task and c.agent == agent]
+            if len(group_) > 1:
+                curve_plot(out / f"configs_{_slug(task_name(task))}_{_slug(agent)}.png",
+                           f"{task_name(task)}: {agent_name(agent)} configurations",
+                           [(_params_text(c.params) or c.config_id, c) for c in group_])
+    return files
+
+
+def _steps_per_epoch(c: Config) -> int:
+    spec = json.loads((c.runs[0].dir / "spec.json").read_text())
+    return int(spec["protocol"]["steps_per_epoch"])
+
+
+# --------------------------------------------------------------------------- entry point
+def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2000, plots: bool = True) -> Report:
+    """Write every table and plot of the sweep under ``root``; returns what was written."""
+    root = Path(root)
+    if not root.is_dir():
+        raise ValueError(f"{root} is not a directory")
+    out = Path(out) if out else root / "report"
+    notes: list[str] = []
+    runs, incomplete = load_runs(root)
+    if not runs:
+        raise ValueError(f"no complete run (summary.json) below {root}" +
+                         (f"; {len(incomplete)} incomplete" if incomplete else ""))
+    out.mkdir(parents=True, exist_ok=True)
+    configs = group(runs, notes)
+    cr, best = score(configs, notes)
+    auc_md, files = auc_tables(out, configs, cr, best)
+    safety_md, f2 = safety_tables(out, configs, best)
+    rl_md, f3 = rliable_tables(out, configs, best, bootstrap_reps, notes)
+    images = write_plots(out, configs, best, smoothing, notes) if plots else []
+    files += f2 + f3 + images
+    page = [f"# Benchmark report: {root}\n",
+            f"{len(runs)} complete runs" + (f", {len(incomplete)} incomplete left out" if incomplete else "") + ".\n",
+            "CR* per task (max over agents, configurations and epochs of the seed-mean evaluation return): "
+            + ", ".join(f"{task_name(t)} {v:.4g}" for t, v in cr.items()) + ".\n",
+            "## Normalised AUC\n", auc_md, "## Safety\n", safety_md]
+    if rl_md:
+        page += ["## rliable aggregates\n", rl_md]
+    if images:
+        page += ["## Learning curves\n"] + [f"![{p.stem}]({p.name})\n" for p in images]
+    if notes:
+        page += ["## Notes\n"] + [f"- {n}\n" for n in notes]
+    (out / "report.md").write_text("\n".join(page))
+    files.append(out / "report.md")
+    return Report(out, files, configs, cr, best, notes, incomplete)
+
