@@ -1,0 +1,288 @@
+"""The benchmark harness: metrics, sweeps (local and Ray), resume, third-party and SB3 agents, report."""
+
+import csv
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+import bench_agents  # noqa: E402,F401  (registers BenchToy/CostEvery5-v0)
+from rllg_envs.baselines import bench, metrics, report  # noqa: E402
+from rllg_envs.baselines.cli import main as cli_main  # noqa: E402
+from rllg_envs.baselines.third_party import AgentLoadError, load_agent_class  # noqa: E402
+from rllg_envs.baselines.trainer import CSV_COLUMNS  # noqa: E402
+
+TASK = "RLLG/PointCircle-v0"  # 250-step episodes, a scripted guide
+TINY = ["--epochs", "2", "--steps-per-epoch", "200", "--eval-episodes", "1", "--start-steps", "100", "--no-compile"]
+TINY_PROTOCOL = bench.Protocol(epochs=2, steps_per_epoch=200, eval_episodes=1, start_steps=100, compile=False)
+TESTS = str(Path(__file__).parent)
+
+
+def _rows(run_dir):
+    with open(Path(run_dir) / "metrics.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _returns(run_dir):
+    return [float(r["eval_return"]) for r in _rows(run_dir)]
+
+
+# --------------------------------------------------------------------------- metrics
+def test_normalised_auc_on_hand_made_curves():
+    a = np.array([[0.0, 5.0, 10.0], [2.0, 7.0, 12.0]])  # seed-mean [1, 6, 11]
+    b = np.array([[4.0, 4.0, 4.0]])
+    star = metrics.cr_star({"a": a, "b": b})
+    assert star == 11.0  # the best epoch of the best seed-mean curve, not the best single seed (12)
+    np.testing.assert_allclose(metrics.normalised_auc(a, star), [15 / 33, 21 / 33])
+    assert metrics.normalised_auc([11.0, 11.0], star) == pytest.approx(1.0)  # the "perfect agent"
+    assert metrics.normalised_auc(b[0], star) == pytest.approx(12 / 33)
+    assert metrics.normalised_auc([-2.0, -4.0], 10.0) == pytest.approx(-0.3)  # negative returns stay negative
+    assert metrics.cr_star([np.array([1.0, 3.0]), np.array([[2.0], [5.0]])]) == 3.5  # agents with different K
+    assert metrics.mean_std([1.0, 3.0]) == (2.0, 1.0)  # ddof = 0
+    with pytest.raises(ValueError):
+        metrics.normalised_auc([1.0], 0.0)
+    with pytest.raises(ValueError):
+        metrics.cr_star({})
+
+
+def test_exponential_smoothing_and_band():
+    np.testing.assert_allclose(metrics.exponential_smoothing([0.0, 10.0, 10.0], 0.5), [0.0, 5.0, 7.5])
+    np.testing.assert_allclose(metrics.exponential_smoothing([3.0, -1.0], 0.0), [3.0, -1.0])
+    two = metrics.exponential_smoothing([[0.0, 4.0], [4.0, 0.0]], 0.75)  # each row on its own
+    np.testing.assert_allclose(two, [[0.0, 1.0], [4.0, 3.0]])
+    mean, low, high = metrics.smoothed_band([[0.0, 4.0], [4.0, 0.0]], 0.75, band=0.5)
+    np.testing.assert_allclose(mean, [2.0, 2.0])
+    np.testing.assert_allclose(high - mean, [0.5 * 2.0, 0.5 * 1.0])  # half the std of the smoothed seeds
+    np.testing.assert_allclose(mean - low, high - mean)
+    with pytest.raises(ValueError):
+        metrics.exponential_smoothing([1.0], 1.0)
+    assert metrics.iqm([0.0, 1.0, 2.0, 100.0]) == pytest.approx(1.5)
+
+
+# --------------------------------------------------------------------------- the grid
+def test_grid_applies_each_key_to_the_agents_it_concerns():
+    grid = bench.parse_grid(["phi=0.3,0.5", "delta=0.8,0.9", "hidden=32-32"])
+    assert grid == {"phi": [0.3, 0.5], "delta": [0.8, 0.9], "hidden": [(32, 32)]}
+    specs = bench.expand(["sac", "pag", "pig"], ["RLLG/SafeCartpole-v0"], [0, 1], grid)
+    by_agent = {a: sorted({s.config_id for s in specs if s.agent == a}) for a in ("sac", "pag", "pig")}
+    assert by_agent["sac"] == ["sac__hidden=32-32"]
+    assert len(by_agent["pag"]) == 4 and "pag__delta=0.8_hidden=32-32_phi=0.3" in by_agent["pag"]
+    assert by_agent["pig"] == ["pig__hidden=32-32"]  # δ is not PIG's on a safety task (β constant)
+    assert len(specs) == 2 * (1 + 4 + 1)
+    assert len({s.run_id for s in specs}) == len(specs)
+    assert bench.RunSpec.from_json(specs[3].to_json()) == specs[3]
+    with pytest.raises(ValueError, match="apply to none"):
+        bench.expand(["sac"], [TASK], [0], {"phi": [0.3]})
+    assert bench.parse_seeds("0-2,7") == [0, 1, 2, 7]
+    with pytest.raises(ValueError):
+        bench.parse_seeds("1,1")
+    # A third-party agent gets the keys its __init__ names; phi is PAG's only.
+    specs = bench.expand(["bench_agents:ConstantAgent", "pag"], [TASK], [0], {"action": [0.1, 0.2], "phi": [0.3]})
+    assert sorted(s.config_id for s in specs) == [
+        "bench_agents-ConstantAgent__action=0.1", "bench_agents-ConstantAgent__action=0.2", "pag__phi=0.3"]
+
+
+# --------------------------------------------------------------------------- third-party loading
+@pytest.mark.parametrize("reference, message", [
+    ("no_such_module_xyz:Agent", "module 'no_such_module_xyz' not found"),
+    ("bench_broken_module:Agent", "importing 'bench_broken_module' failed"),
+    ("bench_agents:Missing", "has no attribute 'Missing'"),
+    ("bench_agents:NOT_A_CLASS", "is a int, not a class"),
+    ("bench_agents:not_a_class_either", "is a function, not a class"),
+    ("bench_agents:NoUpdate", "lacks the protocol method(s) update"),
+    ("bench_agents:HalfState", "both state_dict and load_state_dict"),
+    ("bench_agents", "expected a reference agent name or module:Class"),
+])
+def test_third_party_loading_errors(reference, message):
+    with pytest.raises(AgentLoadError) as err:
+        load_agent_class(reference)
+    assert message in str(err.value)
+
+
+def test_bad_agent_is_one_line_cli_error(capsys, tmp_path):
+    with pytest.raises(SystemExit) as exit_:
+        cli_main(["bench", "--agent", "bench_agents:Missing", "--task", TASK, "--out", str(tmp_path)] + TINY)
+    assert exit_.value.code == 2
+    assert "has no attribute 'Missing'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli_main(["bench", "--agent", "sacc", "--task", TASK, "--out", str(tmp_path)] + TINY)
+    assert "unknown agent 'sacc'" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # nothing ran
+
+
+# --------------------------------------------------------------------------- the tiny sweep
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    """Two agents × two seeds × two short epochs, through the CLI and a local pool of one process."""
+    out = tmp_path_factory.mktemp("sweep") / "bench"
+    code = cli_main(["bench", "--agent", "sac", "--agent", "sag", "--task", TASK, "--seeds", "0,1",
+                     "--out", str(out), "--workers", "1"] + TINY)
+    assert code == 0
+    return out
+
+
+def test_local_sweep_writes_one_directory_per_run(sweep):
+    run_dirs = sorted(p.parent for p in sweep.rglob("summary.json"))
+    assert [str(p.relative_to(sweep)) for p in run_dirs] == [
+        f"RLLG_PointCircle-v0/{a}/seed{s}" for a in ("sac", "sag") for s in (0, 1)]
+    for d in run_dirs:
+        assert {"spec.json", "config.json", "metrics.csv", "versions.json", "summary.json"} <= {p.name for p in d.iterdir()}
+        rows = _rows(d)
+        assert tuple(rows[0]) == CSV_COLUMNS and [r["env_steps"] for r in rows] == ["200", "400"]
+        summary = json.loads((d / "summary.json").read_text())
+        assert summary["epochs"] == 2 and summary["final_eval_return"] == float(rows[-1]["eval_return"])
+        assert "torch" in json.loads((d / "versions.json").read_text())
+    config = json.loads((sweep / "RLLG_PointCircle-v0/sag/seed1/config.json").read_text())
+    assert (config["train"]["agent"], config["train"]["seed"], config["epochs"]) == ("sag", 1, 2)  # the trainer's own
+    listing = json.loads((sweep / "sweep.json").read_text())
+    assert [r["status"] for r in listing["runs"]] == ["complete"] * 4
+
+
+def test_report_matches_a_hand_computation(sweep, tmp_path):
+    out = tmp_path / "report"
+    assert cli_main(["report", str(sweep), "--out", str(out), "--bootstrap-reps", "200"]) == 0
+    curves = {a: np.array([_returns(sweep / f"RLLG_PointCircle-v0/{a}/seed{s}") for s in (0, 1)]) for a in ("sac", "sag")}
+    cr_star = max(c.mean(axis=0).max() for c in curves.values())
+    with open(out / "auc.csv", newline="") as f:
+        table = {r["agent"]: r for r in csv.DictReader(f)}
+    assert set(table) == {"sac", "sag"}
+    for agent, c in curves.items():
+        per_seed = c.sum(axis=1) / (c.shape[1] * cr_star)
+        assert float(table[agent]["cr_star"]) == pytest.approx(cr_star, rel=1e-5)
+        assert float(table[agent]["auc_mean"]) == pytest.approx(per_seed.mean(), abs=1e-5)
+        assert float(table[agent]["auc_std"]) == pytest.approx(per_seed.std(), abs=1e-5)
+    md = (out / "auc.md").read_text()
+    mean, std = (curves["sac"].sum(axis=1) / (2 * cr_star)).mean(), (curves["sac"].sum(axis=1) / (2 * cr_star)).std()
+    assert f"| point-circle | {mean:.2f} ± {std:.2f} |" in md and "0.39 ± 0.13" in md  # ours, and the paper's
+    with open(out / "safety.csv", newline="") as f:
+        safety = {r["agent"]: r for r in csv.DictReader(f)}
+    train_v = [float(_rows(sweep / f"RLLG_PointCircle-v0/sac/seed{s}")[-1]["train_violations"]) for s in (0, 1)]
+    assert float(safety["sac"]["train_violations_mean"]) == pytest.approx(np.mean(train_v))
+    for name in ("auc.md", "auc.csv", "auc_configs.csv", "safety.md", "safety.csv", "report.md"):
+        assert (out / name).stat().st_size > 0
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        for name in ("curves_point-circle.png", "violations_point-circle.png"):
+            assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    try:
+        import rliable.library  # noqa: F401
+    except Exception:  # noqa: BLE001
+        assert "rliable not available" in (out / "report.md").read_text()
+    else:
+        with open(out / "rliable.csv", newline="") as f:
+            rl = {r["agent"]: r for r in csv.DictReader(f)}
+        for agent in ("sac", "sag"):
+            per_seed = curves[agent].sum(axis=1) / (2 * cr_star)
+            assert float(rl[agent]["mean"]) == pytest.approx(per_seed.mean(), abs=1e-6)
+            assert float(rl[agent]["iqm_low"]) <= float(rl[agent]["iqm"]) <= float(rl[agent]["iqm_high"])
+
+
+def test_interrupted_sweep_resumes_only_the_missing_work(sweep, tmp_path):
+    out = tmp_path / "bench"
+    shutil.copytree(sweep, out)
+    specs = bench.expand(["sac", "sag"], [TASK], [0, 1], protocol=TINY_PROTOCOL)
+    # sag/seed1 was killed after its first epoch: its checkpoint is there, its summary is not.
+    cut = out / "RLLG_PointCircle-v0/sag/seed1"
+    shutil.rmtree(cut)
+    one_epoch = bench.RunSpec("sag", TASK, 1, (), bench.Protocol(1, 200, 1, 100, False))
+    assert bench.run_one(one_epoch.to_json(), str(out))["status"] == "complete"
+    (cut / "summary.json").unlink()
+    first_epoch = _rows(cut)
+    # sac/seed1 was killed during its first epoch: a header, no checkpoint.
+    fresh = out / "RLLG_PointCircle-v0/sac/seed1"
+    shutil.rmtree(fresh)
+    fresh.mkdir()
+    (fresh / "spec.json").write_text(json.dumps(specs[1].to_json()))
+    (fresh / "metrics.csv").write_text(",".join(CSV_COLUMNS) + "\n")
+    untouched = (out / "RLLG_PointCircle-v0/sac/seed0/summary.json").stat().st_mtime_ns
+
+    results = bench.run_sweep(specs, str(out), workers=0, log=lambda *_: None)
+    assert {r["run_id"].split("/", 1)[1]: r["status"] for r in results} == {
+        "sac/seed0": "skipped", "sac/seed1": "complete", "sag/seed0": "skipped", "sag/seed1": "resumed"}
+    assert (out / "RLLG_PointCircle-v0/sac/seed0/summary.json").stat().st_mtime_ns == untouched
+    resumed = _rows(cut)
+    assert len(resumed) == 2 and resumed[0] == first_epoch[0]  # continued, not restarted
+    # The seeds are deterministic: the resumed and restarted runs equal the uninterrupted ones.
+    for run in ("sag/seed1", "sac/seed1"):
+        assert _returns(out / "RLLG_PointCircle-v0" / run) == _returns(sweep / "RLLG_PointCircle-v0" / run)
+    # A complete run holding another protocol is reported, never overwritten.
+    other = [bench.RunSpec("sac", TASK, 0, (), bench.Protocol(2, 300, 1, 100, False))]
+    [result] = bench.run_sweep(other, str(out), workers=0, log=lambda *_: None)
+    assert result["status"] == "failed" and "another protocol" in result["error"] and result["attempts"] == 1
+
+
+def test_failed_runs_are_retried_and_listed(tmp_path):
+    specs = bench.expand(["bench_agents:Flaky", "bench_agents:AlwaysFails"], ["BenchToy/CostEvery5-v0"], [0],
+                         protocol=bench.Protocol(1, 40, 1, 0, False))
+    bench_agents.Flaky.attempts = 0
+    lines = []
+    results = bench.run_sweep(specs, str(tmp_path), workers=0, retries=2, log=lines.append)
+    flaky, never = results
+    assert flaky["status"] == "complete" and flaky["attempts"] == 2
+    assert never["status"] == "failed" and never["attempts"] == 3
+    assert never["errors"] == ["RuntimeError: this agent never starts"] * 3
+    assert "RuntimeError: this agent never starts" in (tmp_path / never["run_id"] / "error.txt").read_text()
+    assert not (tmp_path / flaky["run_id"] / "error.txt").exists()
+    text = bench.listing(results)
+    assert "1 complete, 1 failed" in text and "FAILED BenchToy_CostEvery5-v0/bench_agents-AlwaysFails/seed0" in text
+    # The generic loop: the harness's warm-up, then the agent; one update per step; the same columns.
+    rows = _rows(tmp_path / flaky["run_id"])
+    assert tuple(rows[0]) == CSV_COLUMNS
+    assert rows[0]["train_violations"] == "8" and rows[0]["eval_violations"] == "4"  # every 5th step
+    assert float(rows[0]["loss_q"]) == pytest.approx(20.5)  # mean of update()'s 1..40
+    assert float(rows[0]["eval_return"]) == pytest.approx(0.0)  # acts 0.5, the optimum
+
+
+def test_sb3_adapter_short_run(tmp_path):
+    pytest.importorskip("stable_baselines3", reason="the SB3 adapter needs stable-baselines3 (pip install 'rllg-envs[sb3]')")
+    from rllg_envs.baselines.sb3_adapter import SB3Agent
+
+    agent = SB3Agent(None, None, None, seed=0, env_id="RLLG/SafeCartpole-v0", start_steps=123)
+    assert agent.kwargs["policy_kwargs"]["net_arch"] == [32, 32] and agent.kwargs["buffer_size"] == 1_000_000
+    assert (agent.kwargs["batch_size"], agent.kwargs["learning_starts"], agent.kwargs["train_freq"],
+            agent.kwargs["gradient_steps"]) == (256, 123, 1, 1)
+    with pytest.raises(AgentLoadError, match="no algorithm 'NOPE'"):
+        load_agent_class("sb3:NOPE")
+
+    specs = bench.expand(["sb3:SAC", "sac"], ["BenchToy/CostEvery5-v0"], [0],
+                         protocol=bench.Protocol(2, 150, 1, 50, False))
+    results = bench.run_sweep(specs, str(tmp_path), workers=0, log=lambda *_: None)
+    assert [r["status"] for r in results] == ["complete", "complete"]
+    for r in results:
+        rows = _rows(tmp_path / r["run_id"])
+        assert tuple(rows[0]) == CSV_COLUMNS
+        assert [r_["env_steps"] for r_ in rows] == ["150", "300"]
+        assert [r_["train_violations"] for r_ in rows] == ["30", "60"]  # counted from info["cost"]
+        assert [r_["eval_violations"] for r_ in rows] == ["4", "4"]
+    sb3_rows = _rows(tmp_path / results[0]["run_id"])
+    assert float(sb3_rows[-1]["alpha"]) < 1.0 and not np.isnan(float(sb3_rows[-1]["loss_q"]))
+    rep = report.write_report(tmp_path, plots=False, bootstrap_reps=100)
+    assert {c.agent for c in rep.configs} == {"sb3:SAC", "sac"}  # both agents alike in the report
+
+
+def test_ray_sweep_reports_and_retries_failures(tmp_path):
+    ray = pytest.importorskip("ray", reason="the Ray backend needs ray (pip install 'rllg-envs[ray]')")
+    specs = bench.expand(["sac", "sag"], [TASK], [0, 1], protocol=TINY_PROTOCOL)
+    specs += bench.expand(["bench_agents:AlwaysFails"], ["BenchToy/CostEvery5-v0"], [0],
+                          protocol=bench.Protocol(1, 40, 1, 0, False))
+    # Ray workers import the tests' agent module through PYTHONPATH.
+    ray_init = {"num_cpus": 1, "include_dashboard": False, "log_to_driver": False,
+                "runtime_env": {"env_vars": {"PYTHONPATH": os.pathsep.join([TESTS, os.environ.get("PYTHONPATH", "")])}}}
+    try:
+        results = bench.run_sweep(specs, str(tmp_path), backend="ray", retries=1, ray_init=ray_init, log=lambda *_: None)
+    finally:
+        ray.shutdown()
+    assert [r["status"] for r in results] == ["complete"] * 4 + ["failed"]
+    assert results[-1]["attempts"] == 2 and "this agent never starts" in results[-1]["error"]
+    listing = json.loads((tmp_path / "sweep.json").read_text())
+    assert listing["backend"] == "ray" and [r["status"] for r in listing["runs"]][-1] == "failed"
+    for r in results[:4]:
+        assert len(_rows(tmp_path / r["run_id"])) == 2
