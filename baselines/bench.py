@@ -221,6 +221,9 @@ def unavailable(specs: list[RunSpec]) -> dict[tuple[str, str], str]:
         except GuideUnavailableError as err:
             out[(agent, task)] = str(err)
             continue
+        except Exception as err:  # noqa: BLE001 — a guide that fails to load: the run could not start
+            out[(agent, task)] = f"its guide failed to load: {type(err).__name__}: {err}"
+            continue
         if guide is None:
             out[(agent, task)] = f"{task} has no guide"
     return out
