@@ -4,6 +4,10 @@ Every function takes a float array of shape ``(N, obs_dim)`` and returns ``(N,)`
 float32 values in [0, 1].  Input checking and the single-observation case are handled by
 :class:`rllg_envs.guide.Guide`; these are the bare formulas, cheap enough to run on
 replay batches.
+
+Each λ also has a *margin* ``<name>_margin(obs)``: a signed distance to the λ boundary in
+the task's own units (positive where λ = 1, ≤ 0 where λ = 0), used by :func:`soft` for
+the soft-λ guide knob (a smooth ramp instead of the 0/1 step; see ``docs/guides.md``).
 """
 
 from __future__ import annotations
@@ -78,3 +82,68 @@ def point_reach(obs: np.ndarray) -> np.ndarray:
 def point_fall(obs: np.ndarray) -> np.ndarray:
     """1 until the block is fully pushed into the chasm."""
     return (obs[:, PointFallObs.BLOCK_DY] < 1.0).astype(np.float32)
+
+
+# --- margins: signed distances to each λ boundary, for the soft-λ knob -------------------
+# λ(s) = 1 exactly where margin(s) > 0 (up to ties on the boundary itself).  Units are the
+# task's natural ones, so a soft-λ width reads as "metres of qpos", "block offset", etc.
+
+
+def ball_in_cup_margin(obs: np.ndarray) -> np.ndarray:
+    """Qpos metres.  The trusted set is {dz ≤ 0.30} ∪ ({dz ≤ 0.35} ∩ {dx > 0.05}); a union
+    takes the max of its parts' margins and an intersection the min."""
+    dz = obs[:, BallInCupObs.BALL_Z] - obs[:, BallInCupObs.CUP_Z]
+    dx = np.abs(obs[:, BallInCupObs.BALL_X] - obs[:, BallInCupObs.CUP_X])
+    beside = np.minimum(BALL_BESIDE_CUP_DZ - dz, dx - CUP_HALF_MOUTH)
+    return np.maximum(BALL_BELOW_CUP_DZ - dz, beside)
+
+
+def point_mass_margin(obs: np.ndarray) -> np.ndarray:
+    """Metres beyond the 0.1 ball."""
+    return np.hypot(obs[:, PointMassObs.X], obs[:, PointMassObs.Y]) - POINT_MASS_BIG_GOAL
+
+
+def safe_cartpole_margin(obs: np.ndarray) -> np.ndarray:
+    """Metres of cart position beyond |x| = 0.2."""
+    return np.abs(obs[:, SafeCartpoleObs.X]) - SAFE_CARTPOLE_GUIDE_ZONE
+
+
+def point_circle_margin(obs: np.ndarray) -> np.ndarray:
+    """Metres beyond |x| = 2."""
+    return np.abs(obs[:, 0]) / BALL_POSITION_SCALE - POINT_CIRCLE_GUIDE_ZONE
+
+
+def point_reach_margin(obs: np.ndarray) -> np.ndarray:
+    """Metres inside the radius-3 disc around the nearest obstacle centre."""
+    offset = nearest_obstacle_offset(obs)
+    return POINT_REACH_GUIDE_RADIUS - np.hypot(offset[:, 0], offset[:, 1])
+
+
+def point_fall_margin(obs: np.ndarray) -> np.ndarray:
+    """Block offset still to push (1 − block_dy)."""
+    return 1.0 - obs[:, PointFallObs.BLOCK_DY]
+
+
+#: Each λ function's margin.
+MARGINS = {
+    ball_in_cup: ball_in_cup_margin,
+    point_mass: point_mass_margin,
+    safe_cartpole: safe_cartpole_margin,
+    point_circle: point_circle_margin,
+    point_reach: point_reach_margin,
+    point_fall: point_fall_margin,
+}
+
+
+def soft(margin: np.ndarray, width: float) -> np.ndarray:
+    """Soft λ from a margin: 0 where the hard λ is 0, rising smoothly (smoothstep,
+    3t² − 2t³ with t = margin / width clipped to [0, 1]) to 1 at ``width`` inside.
+
+    The ramp lies inside the trusted region, so soft λ ≤ hard λ everywhere: softening
+    never trusts the guide where the task's λ does not (Point-Fall's fully pushed block,
+    margin 0, keeps λ = 0).  With λ⁻ = 0.5 the switched region shrinks by ~width / 2.
+    """
+    if not width > 0:
+        raise ValueError(f"soft lambda width must be positive, got {width}")
+    t = np.clip(np.asarray(margin, dtype=np.float32) / np.float32(width), 0.0, 1.0)
+    return (t * t * (3.0 - 2.0 * t)).astype(np.float32)

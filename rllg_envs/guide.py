@@ -13,6 +13,11 @@ on replay batches, so they must not depend on hidden state.
 To write a guide, subclass :class:`Guide` and implement ``_action`` and ``_confidence`` on
 2-D float32 batches (input checking is done here, once), or wrap two functions with
 :class:`FunctionGuide`.  :class:`CompositeGuide` joins several local guides.
+
+:func:`degrade` makes a worse or softer version of any guide (action noise, bias,
+slowdown, soft λ) for studies of guide quality; the task's dynamics and reward are
+untouched.  ``make_guide(task, quality={...})`` and the env kwarg
+``guide={"name": "default", **quality}`` apply it by name.
 """
 
 from __future__ import annotations
@@ -29,6 +34,9 @@ __all__ = [
     "UnknownGuideError",
     "make_guide",
     "available_guides",
+    "degrade",
+    "DegradedGuide",
+    "QUALITY_KNOBS",
 ]
 
 
@@ -175,11 +183,123 @@ def available_guides(task) -> dict[str, str]:
     return {name: g.description for name, g in task_spec(_resolve(task)).guides.items()}
 
 
-def make_guide(task, name: str = "default") -> Guide:
-    """The guide ``name`` of a task, given by id (``"RLLG/SafeCartpole-v0"``) or env."""
-    from rllg_envs.registration import task_spec
+def make_guide(task, name: str = "default", quality: dict | None = None) -> Guide:
+    """The guide ``name`` of a task, given by id (``"RLLG/SafeCartpole-v0"``) or env.
+
+    ``quality``: keyword arguments of :func:`degrade` (``noise``, ``bias``, ``slowdown``,
+    ``soft_lambda``, ``seed``); ``soft_lambda`` uses the task's own λ margin.
+    """
+    from rllg_envs.registration import task_confidence, task_spec
 
     spec = task_spec(_resolve(task))
     if name not in spec.guides:
         raise UnknownGuideError(f"make_guide: task {spec.id} has no guide {name!r}; available: {sorted(spec.guides)}")
-    return spec.guides[name].build(spec.id)
+    guide = spec.guides[name].build(spec.id)
+    if not quality:
+        return guide
+    from rllg_envs.confidence import MARGINS
+
+    unknown = set(quality) - set(QUALITY_KNOBS)
+    if unknown:
+        raise TypeError(f"make_guide: unknown guide-quality knobs {sorted(unknown)}; use {list(QUALITY_KNOBS)}")
+    return degrade(guide, margin=MARGINS[task_confidence(spec.id)], **quality)
+
+
+# --- guide-quality knobs ------------------------------------------------------------------
+#: The knobs of :func:`degrade` that ``make_guide(quality=...)`` and envs accept.
+QUALITY_KNOBS = ("noise", "bias", "slowdown", "soft_lambda", "seed")
+
+_MIX_1, _MIX_2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _mix64(x: np.ndarray) -> np.ndarray:
+    """splitmix64's finaliser: a bijective scramble of uint64 values (wraps mod 2⁶⁴)."""
+    x = (x ^ (x >> np.uint64(30))) * _MIX_1
+    x = (x ^ (x >> np.uint64(27))) * _MIX_2
+    return x ^ (x >> np.uint64(31))
+
+
+def observation_noise(obs: np.ndarray, action_dim: int, seed: int) -> np.ndarray:
+    """Standard normal noise ``(N, action_dim)`` that is a pure function of each float32
+    observation row (its bits) and ``seed``: a hash of the row feeds Box–Muller.
+
+    Why a hash and not a generator: guides must be pure functions of the observation
+    (agents re-evaluate them on replay batches, batched must equal looped, and
+    ``info["guide_action"]`` must equal ``guide.action(obs)``).  The noise is therefore a
+    fixed random perturbation field over observations, i.i.d.-looking across distinct
+    observations; revisiting the exact same observation gives the same draw.
+    """
+    bits = np.ascontiguousarray(obs, dtype=np.float32).view(np.uint32).astype(np.uint64)
+    h = np.full(len(bits), _mix64(np.array([seed], dtype=np.uint64) + _GOLDEN)[0], dtype=np.uint64)
+    for col in bits.T:
+        h = _mix64(h ^ col) + _GOLDEN
+    k = np.arange(1, 2 * action_dim + 1, dtype=np.uint64)
+    draws = _mix64(h[:, None] + k[None, :] * _GOLDEN)
+    u = ((draws >> np.uint64(11)).astype(np.float64) + 0.5) / 2.0**53  # in (0, 1)
+    u1, u2 = u[:, :action_dim], u[:, action_dim:]
+    return (np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)).astype(np.float32)
+
+
+class DegradedGuide(Guide):
+    """``base`` with its action and/or confidence degraded; see :func:`degrade`."""
+
+    def __init__(self, base: Guide, noise=0.0, bias=0.0, slowdown=1.0, soft_lambda=None, seed=0, margin=None):
+        if not isinstance(base, Guide):
+            raise TypeError(f"degrade: {base!r} is not a Guide")
+        super().__init__(base.obs_dim, base.action_dim, f"{base.name}_degraded")
+        self.base = base
+        self.noise = float(noise)
+        self.bias = self._per_dim(bias, "bias")
+        self.slowdown = self._per_dim(slowdown, "slowdown")
+        self.seed = int(seed)
+        if self.noise < 0 or not np.isfinite(self.noise):
+            raise ValueError(f"degrade: noise must be a finite std >= 0, got {noise}")
+        if np.any(self.slowdown < 0):
+            raise ValueError(f"degrade: slowdown must be >= 0, got {slowdown}")
+        if not 0 <= self.seed < 2**64:
+            raise ValueError(f"degrade: seed must be in [0, 2**64), got {seed}")
+        if soft_lambda is not None:
+            if not float(soft_lambda) > 0:
+                raise ValueError(f"degrade: soft_lambda is a ramp width and must be > 0, got {soft_lambda}")
+            if margin is None:
+                raise ValueError("degrade: soft_lambda needs margin, the signed distance to the λ boundary "
+                                 "(make_guide(task, quality=...) passes the task's own)")
+        self.soft_lambda = None if soft_lambda is None else float(soft_lambda)
+        self.margin = margin
+
+    def _per_dim(self, value, what):
+        v = np.broadcast_to(np.asarray(value, dtype=np.float32), (self.base.action_dim,)).copy()
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"degrade: {what} must be finite, got {value}")
+        return v
+
+    def _action(self, obs):
+        a = self.slowdown * np.asarray(self.base._action(obs), dtype=np.float32) + self.bias
+        if self.noise > 0:
+            a = a + self.noise * observation_noise(obs, self.action_dim, self.seed)
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+    def _confidence(self, obs):
+        if self.soft_lambda is None:
+            return self.base._confidence(obs)
+        from rllg_envs.confidence import soft
+
+        return soft(self.margin(obs), self.soft_lambda)
+
+
+def degrade(guide: Guide, *, noise: float = 0.0, bias=0.0, slowdown=1.0, soft_lambda: float | None = None,
+            seed: int = 0, margin: Callable[[np.ndarray], np.ndarray] | None = None) -> DegradedGuide:
+    """A worse or softer version of ``guide`` (the task itself is untouched).
+
+    Action: ``clip(slowdown · a_g(s) + bias + noise · ε(s), −1, 1)``; ``slowdown`` and
+    ``bias`` are scalars or one value per action dimension (Point-Fall's shipped guide
+    already has slowdown (0.2, 1) built in), ``ε(s)`` standard normal noise that is a pure
+    function of the observation and ``seed`` (:func:`observation_noise`).
+    Confidence: unchanged, or with ``soft_lambda=w`` the smooth ramp
+    :func:`rllg_envs.confidence.soft` of ``margin(obs)`` (the signed distance to the λ
+    boundary in the task's units; :data:`rllg_envs.confidence.MARGINS`): 0 where the hard
+    λ is 0, 1 deeper than ``w`` inside.
+    """
+    return DegradedGuide(guide, noise=noise, bias=bias, slowdown=slowdown, soft_lambda=soft_lambda, seed=seed,
+                         margin=margin)

@@ -20,9 +20,14 @@ class RLLGEnv(gym.Env):
     observation) and ``"guide_action"`` (a_g of it), on reset and on every step.
 
     ``guide`` is a guide name of :func:`rllg_envs.available_guides`, a
-    :class:`~rllg_envs.guide.Guide` instance, or ``None``.  While a task's trained guide
-    is not shipped, ``guide="default"`` reports the task's λ and no ``"guide_action"``
-    (there is no honest value to put there).
+    :class:`~rllg_envs.guide.Guide` instance, ``None``, or a JSON-serialisable dict
+    ``{"name": "default", "noise": 0.1, "bias": 0.0, "slowdown": 1.0, "soft_lambda":
+    0.05, "seed": 0}``: the named guide degraded by the guide-quality knobs of
+    :func:`rllg_envs.guide.degrade` (``name`` defaults to ``"default"``; every knob is
+    optional).  The knobs change only ``info["guide_action"]`` / ``info["lambda"]``,
+    never the dynamics or the reward.  Should a task's named guide be unavailable
+    (:class:`~rllg_envs.guide.GuideUnavailableError`), ``guide="default"`` reports the
+    task's λ and no ``"guide_action"`` (there is no honest value to put there).
 
     Pickling rebuilds the env from its constructor arguments and restores its generator
     and simulator state, so a pickled env continues its episode exactly.
@@ -48,7 +53,13 @@ class RLLGEnv(gym.Env):
         self._lambda_fn = None
         if guide is None:
             return
-        if isinstance(guide, str):
+        if isinstance(guide, dict):
+            knobs = dict(guide)
+            name = knobs.pop("name", "default")
+            if not isinstance(name, str):
+                raise TypeError(f"{self.task_id}: guide['name'] must be a guide name, got {name!r}")
+            self.guide = make_guide(self.task_id, name, quality=knobs)
+        elif isinstance(guide, str):
             try:
                 self.guide = make_guide(self.task_id, guide)
             except GuideUnavailableError:
@@ -59,7 +70,10 @@ class RLLGEnv(gym.Env):
         elif isinstance(guide, Guide):
             self.guide = guide
         else:
-            raise TypeError(f"{self.task_id}: guide must be a guide name, a Guide or None, got {type(guide).__name__}")
+            raise TypeError(
+                f"{self.task_id}: guide must be a guide name, a Guide, a dict of guide-quality knobs or None, "
+                f"got {type(guide).__name__}"
+            )
         if (self.guide.obs_dim, self.guide.action_dim) != (obs_dim, act_dim):
             raise ValueError(
                 f"{self.task_id}: guide {self.guide.name} expects obs_dim={self.guide.obs_dim}, "
