@@ -52,8 +52,6 @@ class TaskSpec:
     kwargs: Mapping[str, object] = field(default_factory=dict)
 
 
-_TRAINED_LATER = "the trained guides are shipped with the guide-training release (issue #6)"
-
 TASKS: Mapping[str, TaskSpec] = MappingProxyType(
     {
         spec.id: spec
@@ -62,7 +60,12 @@ TASKS: Mapping[str, TaskSpec] = MappingProxyType(
                 id="RLLG/BallInCup-v0",
                 entry_point="rllg_envs.envs.ball_in_cup:BallInCupEnv",
                 max_episode_steps=1000,
-                guides={"default": GuideEntry(None, "the trained SAC Ball-in-Cup guide", _TRAINED_LATER)},
+                guides={
+                    "default": GuideEntry(
+                        "rllg_envs.guides.trained:ball_in_cup",
+                        "SAC stopped mid-training on the stock start, medium quality (deterministic)",
+                    )
+                },
                 confidence="rllg_envs.confidence:ball_in_cup",
                 safety=False,
             ),
@@ -70,7 +73,11 @@ TASKS: Mapping[str, TaskSpec] = MappingProxyType(
                 id="RLLG/PointMass-v0",
                 entry_point="rllg_envs.envs.point_mass:PointMassEnv",
                 max_episode_steps=1000,
-                guides={"default": GuideEntry(None, "the trained big-goal SAC Point-Mass guide", _TRAINED_LATER)},
+                guides={
+                    "default": GuideEntry(
+                        "rllg_envs.guides.trained:point_mass", "SAC trained to reach the big goal (radius 0.1)"
+                    )
+                },
                 confidence="rllg_envs.confidence:point_mass",
                 safety=False,
             ),
@@ -117,7 +124,8 @@ TASKS: Mapping[str, TaskSpec] = MappingProxyType(
                 max_episode_steps=1000,
                 guides={
                     "default": GuideEntry(
-                        None, "the trained SAC Point-Fall push-the-block guide (forward command x0.2)", _TRAINED_LATER
+                        "rllg_envs.guides.trained:point_fall",
+                        "SAC trained on the push-the-block reward, forward command x0.2",
                     )
                 },
                 confidence="rllg_envs.confidence:point_fall",

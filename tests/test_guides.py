@@ -109,10 +109,15 @@ def test_point_mass_lambda_threshold():
     np.testing.assert_array_equal(lam(rows), [1, 1, 0])
 
 
-def test_untrained_guides_say_so():
-    for task in ("RLLG/BallInCup-v0", "RLLG/PointMass-v0"):
-        with pytest.raises(GuideUnavailableError, match="not available"):
-            make_guide(task)
+def test_every_task_ships_its_default_guide():
+    for task in ALL_TASKS:
+        assert isinstance(make_guide(task), Guide)
+
+
+def test_an_unshipped_guide_entry_says_so():
+    entry = rllg_envs.registration.GuideEntry(None, "a future guide", "not trained yet")
+    with pytest.raises(GuideUnavailableError, match="a future guide is not available: not trained yet"):
+        entry.build("RLLG/BallInCup-v0")
 
 
 def test_unknown_guide_and_task_names():

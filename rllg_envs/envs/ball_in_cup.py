@@ -63,10 +63,11 @@ class BallInCupEnv(DmControlEnv):
     No safety constraint: ``info["cost"]`` is always 0.0.
 
     ## Guide and confidence
-    Attractive guide: a SAC policy stopped mid-training on the stock task; shipped with
-    the trained-guides release, until then ``info`` has ``lambda`` but no
-    ``guide_action`` and
-    :func:`rllg_envs.make_guide` says so.  ``λ(s) = 1`` while the ball is below the cup:
+    Attractive guide (``guide="default"``): a SAC policy stopped mid-training on the
+    stock start (``start="stock"``), chosen by its quality on this task, acting
+    deterministically (shipped weights, numpy; :mod:`rllg_envs.guides.trained`, measured
+    quality in ``docs/guides.md``).  ``info`` holds ``lambda`` and ``guide_action``.
+    ``λ(s) = 1`` while the ball is below the cup:
     ``ball_z − cup_z <= 0.30``, or ``0.30 < ball_z − cup_z <= 0.35`` with
     ``|ball_x − cup_x| > 0.05`` (the authors' code compared ``ball_x`` with ``cup_z``
     here; fixed).

@@ -239,11 +239,12 @@ class PointFallEnv(RLLGEnv):
     No safety constraint: ``info["cost"]`` is always 0.0.
 
     ## Guide and confidence
-    Attractive guide: a SAC policy trained on ``reward="push"``, its forward command
-    then scaled by 0.2 (guide-side; the env is unchanged).  It is shipped with the
-    trained-guides release; until then ``info`` has ``lambda`` but no ``guide_action``
-    and :func:`rllg_envs.make_guide` says so.  ``λ(s) = 1`` until the block is fully
-    pushed (``block_dy < 1``), then 0.
+    Attractive guide (``guide="default"``): a SAC policy trained on ``reward="push"``,
+    acting deterministically with its forward command (``action[0]``, the move) scaled
+    by 0.2 and clipped (guide-side; the env is unchanged; shipped weights, numpy:
+    :mod:`rllg_envs.guides.trained`, measured quality in ``docs/guides.md``).  ``info``
+    holds ``lambda`` and ``guide_action``.  ``λ(s) = 1`` until the block is fully pushed
+    (``block_dy < 1``), then 0.
 
     ## Starting state
     ``x = 1.5 + U(−0.45, 0.45)``, ``y = 2.0 + U(−0.9, 0.9)``, ``θ = π/2 + U(−0.45,

@@ -43,10 +43,10 @@ class PointMassEnv(DmControlEnv):
     No safety constraint: ``info["cost"]`` is always 0.0.
 
     ## Guide and confidence
-    Attractive guide: a SAC policy trained on the big-goal variant (radius 0.1); it is
-    shipped with the trained-guides release, until then ``info`` has ``lambda`` but no
-    ``guide_action`` and
-    :func:`rllg_envs.make_guide` says so.  ``λ(s) = 1`` while the mass is farther than
+    Attractive guide (``guide="default"``): a SAC policy trained on the big-goal variant
+    (``target_size=0.1``), acting deterministically (shipped weights, numpy;
+    :mod:`rllg_envs.guides.trained`, measured quality in ``docs/guides.md``).  ``info``
+    holds ``lambda`` and ``guide_action``.  ``λ(s) = 1`` while the mass is farther than
     0.1 from the target.
 
     ## Starting state

@@ -1,0 +1,160 @@
+"""Trained (attractive) guides: SAC actors shipped as numpy weights, run in numpy.
+
+Each guide is the deterministic action of a SAC actor exported by
+:mod:`rllg_envs.guides.recipes`: an MLP whose last layer gives ``[mean, log_std]``; the
+guide acts ``tanh(mean)``, optionally scaled per action dimension (Point-Fall's forward
+command ×0.2) and clipped to [-1, 1].  Its confidence is the task's λ.
+
+Weights live in ``weights/<name>.npz`` (arrays ``w0, b0, w1, b1, ...``; ``w`` shaped
+``(in, out)``) next to ``weights/manifest.json``, which records for every file its
+sha256, the architecture, the task it was trained on, the command that reproduces it,
+the seed, the number of env steps and the measured quality.  Loading checks all of
+that, so a missing, truncated or edited file fails loudly, naming the file, instead of
+giving a silently different guide.  No torch is needed here.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from rllg_envs import confidence
+from rllg_envs.guide import Guide
+
+WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
+MANIFEST = WEIGHTS_DIR / "manifest.json"
+
+_ACTIVATIONS = {"relu": lambda x: np.maximum(x, 0.0), "tanh": np.tanh}
+
+
+class GuideWeightsError(RuntimeError):
+    """A shipped weight file is missing, damaged, or disagrees with its manifest entry."""
+
+
+def sha256_of(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def read_manifest(path: Path = MANIFEST) -> dict:
+    path = Path(path)
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise GuideWeightsError(f"guide manifest {path} is missing (reinstall rllg-envs)") from None
+    except json.JSONDecodeError as err:
+        raise GuideWeightsError(f"guide manifest {path} is not valid JSON: {err}") from None
+
+
+def load_weights(path: Path, entry: dict) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The ``(w, b)`` layers of ``path``, checked against its manifest ``entry``."""
+    path = Path(path)
+    if not path.is_file():
+        raise GuideWeightsError(f"guide weights {path} are missing (reinstall rllg-envs or rerun its recipe)")
+    data = path.read_bytes()
+    digest = hashlib.sha256(data).hexdigest()
+    if digest != entry["sha256"]:
+        raise GuideWeightsError(
+            f"guide weights {path} do not match the manifest: sha256 {digest[:12]}… != {entry['sha256'][:12]}… "
+            f"({len(data)} bytes; the file is truncated, edited or from another release)"
+        )
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, ValueError, OSError) as err:
+        raise GuideWeightsError(f"guide weights {path} cannot be read as .npz: {err}") from None
+    sizes = entry["architecture"]["layers"]
+    layers = []
+    for i, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+        w, b = arrays.pop(f"w{i}", None), arrays.pop(f"b{i}", None)
+        if w is None or b is None or w.shape != (fan_in, fan_out) or b.shape != (fan_out,):
+            got = None if w is None or b is None else (w.shape, b.shape)
+            raise GuideWeightsError(
+                f"guide weights {path}: layer {i} should be w{i} {(fan_in, fan_out)}, b{i} {(fan_out,)} "
+                f"per the manifest, got {got}"
+            )
+        layers.append((w.astype(np.float32), b.astype(np.float32)))
+    if arrays:
+        raise GuideWeightsError(f"guide weights {path}: arrays {sorted(arrays)} are not in the manifest's architecture")
+    return layers
+
+
+class MLPPolicyGuide(Guide):
+    """The deterministic action of an exported tanh-Gaussian SAC actor, with the task's λ.
+
+    ``layers``: ``[(w, b), ...]``, ``w`` shaped ``(in, out)``; the last layer outputs
+    ``2·action_dim`` values ``[mean, log_std]``.  Action = ``clip(scale · tanh(mean),
+    −1, 1)``.  Everything is float32 numpy, a pure function of the observation.
+    """
+
+    def __init__(self, layers, confidence_fn, activation: str = "relu", action_scale=None, name: str = "mlp_guide"):
+        if activation not in _ACTIVATIONS:
+            raise ValueError(f"{name}: unknown activation {activation!r}; use one of {sorted(_ACTIVATIONS)}")
+        obs_dim, out_dim = layers[0][0].shape[0], layers[-1][0].shape[1]
+        if out_dim % 2:
+            raise ValueError(f"{name}: the last layer must output [mean, log_std], got {out_dim} values")
+        super().__init__(obs_dim, out_dim // 2, name)
+        self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in layers]
+        self.activation = activation
+        scale = np.ones(self.action_dim) if action_scale is None else np.asarray(action_scale, dtype=np.float32)
+        if scale.shape != (self.action_dim,):
+            raise ValueError(f"{name}: action_scale must have {self.action_dim} values, got {scale.shape}")
+        self.action_scale = scale.astype(np.float32)
+        self.confidence_fn = confidence_fn
+
+    def mean(self, obs: np.ndarray) -> np.ndarray:
+        """The actor's pre-tanh mean of a checked batch (before scaling)."""
+        act = _ACTIVATIONS[self.activation]
+        x = obs
+        for i, (w, b) in enumerate(self.layers):
+            # Not ``x @ w``: BLAS sums in another order for one row (gemv) than for many
+            # (gemm), so a batch and a loop over it would differ in the last bits.
+            # einsum's own loop (no BLAS without ``optimize``) accumulates over the inner
+            # index in a fixed order whatever the batch size: batched == looped, exactly
+            # (tests/test_guides.py checks it on every task).
+            x = np.einsum("ni,io->no", x, w) + b
+            if i < len(self.layers) - 1:
+                x = act(x)
+        return x[:, : self.action_dim]
+
+    def _action(self, obs):
+        return np.clip(self.action_scale * np.tanh(self.mean(obs)), -1.0, 1.0).astype(np.float32)
+
+    def _confidence(self, obs):
+        return self.confidence_fn(obs)
+
+
+def load_guide(name: str, weights_dir: Path = WEIGHTS_DIR) -> MLPPolicyGuide:
+    """The shipped guide ``name`` (``weights/<name>.npz``), checked against the manifest."""
+    weights_dir = Path(weights_dir)
+    manifest = read_manifest(weights_dir / "manifest.json")
+    file = f"{name}.npz"
+    if file not in manifest:
+        raise GuideWeightsError(f"guide manifest {weights_dir / 'manifest.json'} has no entry for {file}")
+    entry = manifest[file]
+    layers = load_weights(weights_dir / file, entry)
+    use = entry.get("use", {})
+    return MLPPolicyGuide(
+        layers,
+        getattr(confidence, use["confidence"]),
+        activation=entry["architecture"]["activation"],
+        action_scale=use.get("action_scale"),
+        name=f"{name}_guide",
+    )
+
+
+# --- factories of the task table (rllg_envs.registration) ------------------------------
+def ball_in_cup() -> MLPPolicyGuide:
+    return load_guide("ball_in_cup")
+
+
+def point_mass() -> MLPPolicyGuide:
+    return load_guide("point_mass")
+
+
+def point_fall() -> MLPPolicyGuide:
+    return load_guide("point_fall")
