@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 
 from rllg_envs.baselines import networks as nets
@@ -121,6 +122,7 @@ class PAG(_Switching, _Scheduled, SAC):
     name = "pag"
     uses_guide = True
     noise_keys = ("pi", "pi_next", "xi", "xi_next")
+    metric_names = SAC.metric_names + ("loss_xi", "logp_xi", "alpha_xi")
 
     def __init__(self, config: SACConfig, schedule: Schedule, seed: int = 0, compile: bool = True):
         self.phi = float(config.extra["phi"])
@@ -170,16 +172,13 @@ class PAG(_Switching, _Scheduled, SAC):
         info["alpha_xi"] = alpha["xlog_alpha"].exp()
         return {**xi_params, **alpha}, {**xi_adam, **alpha_adam}, info
 
-    @torch.no_grad()
     def guide_actions(self, obs, guide_action, deterministic):
-        obs_t, ga_t = torch.from_numpy(obs), torch.from_numpy(guide_action)
-        if deterministic:
-            out = nets.mlp(self.params, "xi", torch.cat([obs_t, ga_t], dim=-1), self.depth, self.act_fn)
-            xi = self.phi * torch.tanh(nets.tanh_gaussian_head(out)[0])
-        else:
-            noise = torch.randn(ga_t.shape, generator=self.generator)
-            xi, _ = self.perturbation(self.params, obs_t, ga_t, noise)
-        return (ga_t + self.beta * xi).clamp(-1.0, 1.0).numpy()
+        inputs = np.concatenate([obs, guide_action], axis=-1)
+        mean, log_std = nets.numpy_tanh_gaussian(self.params, "xi", inputs, self.depth, self.config.activation)
+        if not deterministic:
+            mean = mean + np.exp(log_std) * torch.randn(mean.shape, generator=self.generator).numpy()
+        xi = self.phi * np.tanh(mean)
+        return np.clip(guide_action + self.beta * xi, -1.0, 1.0).astype(np.float32)
 
 
 AGENTS = {cls.name: cls for cls in (SAC, SAG, NaiveSAG, PIG, PAG, RG)}

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -78,3 +79,17 @@ def log_prob_of_action(mean: Tensor, log_std: Tensor, action: Tensor) -> Tensor:
     """log π(a|s) of a given action in [-1, 1] (e.g. the guide's), clamped inside the bounds."""
     a = action.clamp(-1.0 + BOUND_EPS, 1.0 - BOUND_EPS)
     return squash_log_prob(torch.atanh(a), mean, log_std)
+
+
+NUMPY_ACTIVATIONS = {"relu": lambda x: np.maximum(x, 0.0), "tanh": np.tanh}
+
+
+def numpy_tanh_gaussian(params: dict[str, Tensor], prefix: str, x: np.ndarray, depth: int, activation: str):
+    """(mean, log_std) of a tanh-Gaussian MLP head, in numpy, from the torch parameters."""
+    act = NUMPY_ACTIVATIONS[activation]
+    for i in range(depth):
+        x = x @ params[f"{prefix}w{i}"].detach().numpy() + params[f"{prefix}b{i}"].detach().numpy()
+        if i < depth - 1:
+            x = act(x)
+    mean, log_std = np.split(x, 2, axis=-1)
+    return mean, np.clip(log_std, LOG_STD_MIN, LOG_STD_MAX)

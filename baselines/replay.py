@@ -8,8 +8,8 @@ call, while recomputing would cost two batched guide calls per update — expens
 trained (MLP) guide, and the update is the hot path.  The price is 2·(|A| + 1) floats
 per transition.
 
-Storage is numpy (cheap per-step writes) with torch views of the same memory (sampling
-is one index per field, no copies of the whole buffer).
+Storage is one numpy array, a row per transition (cheap per-step writes), with a torch
+view of the same memory: a batch is one gather of rows, split into per-field views.
 """
 
 from __future__ import annotations
@@ -24,14 +24,26 @@ class ReplayBuffer:
     def __init__(self, obs_dim: int, act_dim: int, capacity: int):
         if capacity < 1:
             raise ValueError(f"replay capacity must be positive, got {capacity}")
-        shapes = {
-            "obs": (obs_dim,), "act": (act_dim,), "rew": (), "next_obs": (obs_dim,), "done": (),
-            "lam": (), "ga": (act_dim,), "next_lam": (), "next_ga": (act_dim,),
+        widths = {
+            "obs": obs_dim, "act": act_dim, "rew": 0, "next_obs": obs_dim, "done": 0,
+            "lam": 0, "ga": act_dim, "next_lam": 0, "next_ga": act_dim,
         }
+        # One row per transition, every field a column range of it: sampling a batch is
+        # one gather of whole rows, then free views per field.
         self.capacity = capacity
-        self.data = {k: np.zeros((capacity,) + s, dtype=np.float32) for k, s in shapes.items()}
-        self.views = {k: torch.from_numpy(v) for k, v in self.data.items()}
+        self._columns, start = {}, 0
+        for name in FIELDS:
+            width = widths[name]
+            self._columns[name] = (start, max(width, 1), width == 0)
+            start += max(width, 1)
+        self._rows = np.zeros((capacity, start), dtype=np.float32)
+        self._rows_t = torch.from_numpy(self._rows)
+        self.data = {k: self._field(self._rows, k) for k in FIELDS}  # numpy views, for writes
         self.total = 0  # transitions ever added; the write position is total % capacity
+
+    def _field(self, rows, name):
+        start, width, scalar = self._columns[name]
+        return rows[:, start] if scalar else rows[:, start:start + width]
 
     def __len__(self) -> int:
         return min(self.total, self.capacity)
@@ -51,8 +63,8 @@ class ReplayBuffer:
         self.total += 1
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, torch.Tensor]:
-        idx = torch.from_numpy(rng.integers(0, len(self), size=batch_size))
-        return {k: v[idx] for k, v in self.views.items()}
+        rows = self._rows_t[torch.from_numpy(rng.integers(0, len(self), size=batch_size))]
+        return {k: self._field(rows, k) for k in FIELDS}
 
     # --- checkpoints: the transitions added since a given count --------------------
     def since(self, start_total: int) -> dict[str, np.ndarray]:

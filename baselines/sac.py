@@ -91,6 +91,8 @@ class SAC:
     uses_guide = False
     #: Random normal draws of shape (B, |A|) one update needs (see ``_noise``).
     noise_keys = ("pi", "pi_next")
+    #: What one update reports.
+    metric_names = ("loss_q", "q", "loss_pi", "logp", "alpha")
 
     def __init__(self, config: SACConfig, seed: int = 0, compile: bool = True):
         self.config = config
@@ -113,7 +115,14 @@ class SAC:
 
         self.compiled = bool(compile)
         self.grad = grad if compile else autograd_grad
-        self._update_fn = torch.compile(self._update, fullgraph=True, dynamic=False) if compile else self._update
+        # One graph for the whole update.  Inductor's C++ wrapper removes most of the
+        # Python overhead between its kernels (~1.7x faster updates at these sizes) at
+        # the price of a longer first compile (~15-25 s, cached across runs).
+        self._update_fn = (
+            torch.compile(self._update, fullgraph=True, dynamic=False, options={"cpp_wrapper": True})
+            if compile
+            else self._update
+        )
 
     # ------------------------------------------------------------------ groups
     def group(self, prefix: str) -> dict[str, Tensor]:
@@ -203,11 +212,13 @@ class SAC:
 
         target = {k: torch.lerp(v, params[k], cfg.tau) for k, v in target.items()}
         adam = {**adam, **q_adam, **pi_adam, **alpha_adam, **extra_adam}
-        return params, target, adam, step, metrics
+        # One tensor, so that accumulating the metrics costs one addition per update.
+        return params, target, adam, step, torch.stack([metrics[k].detach() for k in self.metric_names])
 
     def _noise(self) -> dict[str, Tensor]:
-        shape = (self.config.batch_size, self.config.act_dim)
-        return {k: torch.randn(shape, generator=self.generator) for k in self.noise_keys}
+        shape = (len(self.noise_keys), self.config.batch_size, self.config.act_dim)
+        draws = torch.randn(shape, generator=self.generator)  # one call for all of them
+        return dict(zip(self.noise_keys, draws.unbind(0)))
 
     #: The current guide coefficient, for agents that have one (logged per epoch).
     beta: float | None = None
@@ -219,21 +230,31 @@ class SAC:
         """Scheduled coefficients (β, ...) as 0-d tensors: changing them never recompiles."""
         return {}
 
-    def update(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        """One gradient step of every network on a replay batch; returns metric tensors."""
+    def update_stacked(self, batch: dict[str, Tensor]) -> Tensor:
+        """One gradient step of every network on a replay batch; the metrics as one
+        tensor, in the order of ``metric_names``."""
         self.params, self.target, self.adam, self.step, metrics = self._update_fn(
             self.params, self.target, self.adam, self.step, batch, self._noise(), self.hyper()
         )
         return metrics
 
+    def update(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        """:meth:`update_stacked`, with the metrics by name."""
+        return dict(zip(self.metric_names, self.update_stacked(batch).unbind(0)))
+
     # ---------------------------------------------------------------- acting
-    @torch.no_grad()
     def _policy_actions(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
-        mean, log_std = self.policy(self.params, torch.from_numpy(obs))
+        """π_θ's actions for a float32 batch, computed in numpy.
+
+        Acting is one small forward pass per environment step, where torch's per-call
+        overhead dominates; numpy views of the current weights (``Tensor.numpy()`` shares
+        memory, no copy) make it several times cheaper.
+        """
+        mean, log_std = nets.numpy_tanh_gaussian(self.params, "pi", obs, self.depth, self.config.activation)
         if deterministic:
-            return torch.tanh(mean).numpy()
-        noise = torch.randn(mean.shape, generator=self.generator)
-        return torch.tanh(mean + log_std.exp() * noise).numpy()
+            return np.tanh(mean)
+        noise = torch.randn(mean.shape, generator=self.generator).numpy()
+        return np.tanh(mean + np.exp(log_std) * noise)
 
     def act_batch(self, obs: np.ndarray, guide_action: np.ndarray, lam: np.ndarray, deterministic: bool):
         """Actions for a batch of observations and whether the guide acted (per row).

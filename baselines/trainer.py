@@ -175,7 +175,7 @@ class Trainer:
         c, agent = self.config, self.agent
         agent.set_epoch(self.epoch)
         start_total = self.buffer.total
-        sums: dict[str, torch.Tensor] = {}
+        sums = torch.zeros(len(agent.metric_names))
         updates = guided_steps = 0
         finished = []
         t0 = time.perf_counter()
@@ -197,13 +197,11 @@ class Trainer:
                 next_lam, next_ga = self._guide_of(next_obs)
             self.obs, self.lam, self.ga = next_obs, next_lam, next_ga
             if len(self.buffer) >= c.batch_size:
-                metrics = agent.update(self.buffer.sample(c.batch_size, self.rng))
-                for k, v in metrics.items():
-                    sums[k] = sums[k] + v if k in sums else v
+                sums += agent.update_stacked(self.buffer.sample(c.batch_size, self.rng))
                 updates += 1
         train_seconds = time.perf_counter() - t0
         evaluation = self.evaluate()
-        means = {k: float(v) / updates for k, v in sums.items()}
+        means = dict(zip(agent.metric_names, (sums / updates).tolist())) if updates else {}
         row = {
             "epoch": self.epoch,
             "env_steps": self.buffer.total,

@@ -84,7 +84,7 @@ def test_time_limit_truncation_is_not_stored_as_terminal(tmp_path):
         (["--agent", "sac", "--env", "RLLG/SafeCartpole-v0", "--phi", "0.5"], "--phi does not apply to agent sac"),
         (["--agent", "sag", "--env", "RLLG/SafeCartpole-v0", "--beta", "1"], "--beta does not apply"),
         (["--agent", "pag", "--env", "RLLG/BallInCup-v0", "--delta", "0.8"], "--delta does not apply"),
-        (["--agent", "pag", "--env", "RLLG/BallInCup-v0"], "needs a guide"),
+        (["--agent", "pag", "--env", "Toy/MatchTarget-v0"], "needs a guide"),
         (["--agent", "sac", "--env", "RLLG/SafeCartpole-v0", "--epochs", "0"], "epochs must be positive"),
     ],
 )
