@@ -31,6 +31,11 @@ from rllg_envs.baselines.schedules import Schedule
 class _Scheduled:
     """Mixin: a β coefficient that follows a schedule of the epoch."""
 
+    def __init__(self, config: SACConfig, schedule: Schedule, seed: int = 0, compile: bool = True):
+        self.schedule = schedule
+        self.set_epoch(0)
+        super().__init__(config, seed, compile)
+
     def set_epoch(self, epoch: int) -> None:
         self.beta = float(self.schedule(epoch))
         self._hyper = {"beta": torch.tensor(self.beta)}
@@ -82,11 +87,6 @@ class PIG(_Scheduled, SAC):
     name = "pig"
     uses_guide = True
 
-    def __init__(self, config: SACConfig, schedule: Schedule, seed: int = 0, compile: bool = True):
-        self.schedule = schedule
-        self.set_epoch(0)
-        super().__init__(config, seed, compile)
-
     def actor_extra_loss(self, mean, log_std, batch, hyper):
         log_likelihood = nets.log_prob_of_action(mean, log_std, batch["ga"])
         return -hyper["beta"] * (batch["lam"] * log_likelihood).mean()
@@ -97,11 +97,6 @@ class RG(_Scheduled, SAC):
 
     name = "rg"
     uses_guide = True
-
-    def __init__(self, config: SACConfig, schedule: Schedule, seed: int = 0, compile: bool = True):
-        self.schedule = schedule
-        self.set_epoch(0)
-        super().__init__(config, seed, compile)
 
     def shaped_reward(self, params, batch, hyper):
         mean, log_std = self.policy(params, batch["obs"])
@@ -128,9 +123,7 @@ class PAG(_Switching, _Scheduled, SAC):
         self.phi = float(config.extra["phi"])
         if not self.phi > 0:
             raise ValueError(f"PAG: phi must be positive, got {self.phi}")
-        self.schedule = schedule
-        self.set_epoch(0)
-        super().__init__(config, seed, compile)
+        super().__init__(config, schedule, seed, compile)
 
     def init_extra_params(self):
         o, a, h = self.config.obs_dim, self.config.act_dim, list(self.config.hidden)

@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 import rllg_envs
+from _rates import env_rate
 from rllg_envs.envs.point_circle import PointCircleEnv
 from rllg_envs.envs.point_reach import PointReachEnv
 
@@ -37,16 +38,6 @@ def rate_bare(env_cls, steps):
     rate = steps / (time.perf_counter() - start)
     env.close()
     return rate
-
-
-def rate_env(env, actions):
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for a in actions:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    return len(actions) / (time.perf_counter() - start)
 
 
 def main():
@@ -74,7 +65,7 @@ def main():
         for _ in range(args.rounds):
             best["bare"] = max(best["bare"], rate_bare(env_cls, args.steps))
             for name, env in envs.items():
-                best[name] = max(best[name], rate_env(env, actions))
+                best[name] = max(best[name], env_rate(env, actions))
         for env in envs.values():
             env.close()
         print(f"| {task_id} | {best['bare']:,.0f} | {best['unwrapped']:,.0f} | {best['guide_off']:,.0f} | {best['gym']:,.0f} |")

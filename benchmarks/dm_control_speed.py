@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import rllg_envs
+from _rates import env_rate
 import rllg_envs.envs  # noqa: F401  (sets MUJOCO_GL for headless machines before dm_control loads)
 from dm_control import suite  # noqa: E402
 
@@ -38,16 +39,6 @@ def rate_raw(domain, task, actions):
     return len(actions) / (time.perf_counter() - start)
 
 
-def rate_gym(env, actions):
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for a in actions:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    return len(actions) / (time.perf_counter() - start)
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
@@ -64,9 +55,9 @@ def main():
         best = {"raw": 0.0, "ours": 0.0, "off": 0.0, "made": 0.0}
         for _ in range(args.rounds):
             best["raw"] = max(best["raw"], rate_raw(domain, task, actions))
-            best["ours"] = max(best["ours"], rate_gym(gym.make(task_id).unwrapped, actions))
-            best["off"] = max(best["off"], rate_gym(gym.make(task_id, guide=None).unwrapped, actions))
-            best["made"] = max(best["made"], rate_gym(gym.make(task_id), actions))
+            best["ours"] = max(best["ours"], env_rate(gym.make(task_id).unwrapped, actions))
+            best["off"] = max(best["off"], env_rate(gym.make(task_id, guide=None).unwrapped, actions))
+            best["made"] = max(best["made"], env_rate(gym.make(task_id), actions))
         ratio = best["ours"] / best["raw"]
         print(f"| {task_id} | {best['raw']:,.0f} | {best['ours']:,.0f} | {best['off']:,.0f} | {best['made']:,.0f} | {1 / ratio:.2f} |")
 

@@ -23,26 +23,16 @@ import gymnasium as gym
 import numpy as np
 
 import rllg_envs
+from _rates import env_rate
 
 TASK = "RLLG/PointFall-v0"
 
 CONFIGS = {
     "unwrapped, guide=None": lambda: gym.make(TASK, guide=None).unwrapped,
     "gym.make, guide=None": lambda: gym.make(TASK, guide=None),
-    "unwrapped, default guide (λ)": lambda: gym.make(TASK).unwrapped,
-    "gym.make, default guide (λ)": lambda: gym.make(TASK),
+    "unwrapped, default guide (trained MLP)": lambda: gym.make(TASK).unwrapped,
+    "gym.make, default guide (trained MLP)": lambda: gym.make(TASK),
 }
-
-
-def steps_per_second(env, actions) -> float:
-    env.reset(seed=0)
-    step = env.step
-    start = time.perf_counter()
-    for a in actions:
-        _, _, terminated, truncated, _ = step(a)
-        if terminated or truncated:
-            env.reset()
-    return len(actions) / (time.perf_counter() - start)
 
 
 def render_ms(frames: int = 50) -> float:
@@ -66,7 +56,7 @@ def main():
     for _ in range(args.rounds):
         for name, make in CONFIGS.items():
             env = make()
-            best[name] = max(best[name], steps_per_second(env, actions))
+            best[name] = max(best[name], env_rate(env, actions))
             env.close()
     print(
         f"rllg-envs {rllg_envs.__version__}, gymnasium {gym.__version__}, numpy {np.__version__}, "

@@ -1,0 +1,180 @@
+"""Measure the reference scores shipped in ``rllg_envs/reference_scores.json``.
+
+    python benchmarks/reference_scores.py rollouts          # random + switched, every task
+    python benchmarks/reference_scores.py sac TASK_ID [EPOCHS]  # train SAC (default budget below), score it
+    python benchmarks/reference_scores.py decide            # keep or leave out each SAC cell
+    python benchmarks/reference_scores.py table             # the markdown table of docs/guides.md
+
+Random and switched policies: ``rllg_envs.rollouts.run_policy`` (the same code as
+``rllg rollouts``), 20 episodes, seeds 0..19.  SAC: the reference agent
+(``rllg_envs.baselines``, paper defaults for the task, compiled, one thread, seed 0)
+trained for ``SAC_EPOCHS`` × 1000 env steps, then its deterministic policy (tanh of the
+mean) scored on the same 20 seeded episodes (``sac_measured``); ``sac`` is set from it
+by :func:`decide` (``python benchmarks/reference_scores.py decide``).  Each command
+updates only its own entries.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import rllg_envs
+from rllg_envs.rollouts import run_policy
+from rllg_envs.scores import REFERENCE_SCORES
+
+EPISODES, SEED = 20, 0
+SAC_EPOCHS = 30  # the budget: 30k env steps (and 30k updates) per task
+
+
+def _load() -> dict:
+    if REFERENCE_SCORES.exists():
+        return json.loads(REFERENCE_SCORES.read_text())
+    return {"about": "see rllg_envs/scores.py and docs/guides.md", "tasks": {}}
+
+
+def _save(data: dict) -> None:
+    data["tasks"] = dict(sorted(data["tasks"].items()))
+    REFERENCE_SCORES.write_text(json.dumps(data, indent=2) + "\n")
+
+
+def _entry(returns, extra=None) -> dict:
+    r = np.asarray(returns, dtype=float)
+    out = {"mean": round(float(r.mean()), 3), "std": round(float(r.std()), 3), "episodes": len(r),
+           "seeds": f"{SEED}..{SEED + len(r) - 1}"}
+    out.update(extra or {})
+    return out
+
+
+def _guide_version(task: str) -> str:
+    guide = rllg_envs.make_guide(task)
+    if hasattr(guide, "layers"):  # a trained guide: identify it by its weights
+        h = hashlib.sha256(b"".join(w.tobytes() + b.tobytes() for w, b in guide.layers)).hexdigest()
+        return f"{guide.name} (weights sha256 of arrays {h[:16]})"
+    return guide.name
+
+
+def rollouts() -> None:
+    data = _load()
+    for task in sorted(rllg_envs.TASKS):
+        row = data["tasks"].setdefault(task, {})
+        for policy in ("random", "switched"):
+            t0 = time.perf_counter()
+            stats = run_policy(task, policy, EPISODES, SEED)
+            extra = {"violations": stats.violations}
+            if policy == "switched":
+                extra["guide"] = _guide_version(task)
+                extra["guide_share"] = round(stats.guide_share, 4)
+            row[policy] = _entry(stats.returns, extra)
+            print(f"{task} {policy}: {row[policy]} ({time.perf_counter() - t0:.1f} s)", flush=True)
+        _save(data)
+
+
+def sac(task: str, epochs: int = SAC_EPOCHS) -> None:
+    from rllg_envs.baselines.trainer import TrainConfig, Trainer
+    from rllg_envs.guides.recipes import actor_arrays
+    from rllg_envs.guides.trained import MLPPolicyGuide
+
+    class GuideFreeTrainer(Trainer):
+        def _guide(self, obs_dim, act_dim):  # plain SAC: no guide needed
+            return None
+
+    with tempfile.TemporaryDirectory() as tmp:
+        config = TrainConfig(agent="sac", env=task, seed=0, epochs=epochs, eval_episodes=2,
+                             out=str(Path(tmp) / "run"), progress=False, env_kwargs={"guide": None})
+        trainer = GuideFreeTrainer(config)
+        t0 = time.perf_counter()
+        try:
+            for _ in range(epochs):
+                row = trainer.run_epoch()
+                print(f"{task} epoch {trainer.epoch} eval {row['eval_return']:.1f} ({row['train_steps_per_s']:.0f} steps/s)",
+                      flush=True)
+            arrays = actor_arrays(trainer.agent)
+            train_seconds = time.perf_counter() - t0
+        finally:
+            trainer.close()
+    n = len(arrays) // 2
+    policy = MLPPolicyGuide([(arrays[f"w{i}"], arrays[f"b{i}"]) for i in range(n)], lambda o: np.zeros(len(o)))
+    env = gym.make(task, guide=None)
+    returns, violations = [], 0
+    for ep in range(EPISODES):
+        obs, _ = env.reset(seed=SEED + ep)
+        total, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, info = env.step(policy.action(obs))
+            total += r
+            violations += int(info["cost"] > 0)
+            done = term or trunc
+        returns.append(total)
+    env.close()
+    data = _load()
+    row = data["tasks"].setdefault(task, {})
+    measured = _entry(returns, {"violations": violations, "budget": f"SAC after {epochs}k env steps, seed 0",
+                                "train_seconds": round(train_seconds, 1)})
+    row["sac_measured"] = measured
+    print(f"{task} sac: {measured}", flush=True)
+    _save(data)
+    decide()
+
+
+def decide() -> None:
+    """Set each task's ``sac`` reference from its measurement, or leave it out.
+
+    SAC counts as "trained" only if its mean beats the better of the random and the
+    guide-switched policies by more than that policy's episode std: a budget too small
+    to learn the task (or to get past what the guide alone gives) leaves the cell empty
+    (``sac: null`` and a ``sac_note``) rather than normalising by noise.
+    """
+    data = _load()
+    for task, row in data["tasks"].items():
+        measured = row.get("sac_measured")
+        if measured is None:
+            continue
+        best_name = max(("random", "switched"), key=lambda k: row[k]["mean"])
+        best = row[best_name]
+        if measured["mean"] > best["mean"] + best["std"]:
+            row["sac"] = measured
+            row.pop("sac_note", None)
+        else:
+            row["sac"] = None
+            row["sac_note"] = (f"SAC did not learn within its budget ({measured['budget']}): {measured['mean']} ± "
+                               f"{measured['std']} over {measured['episodes']} episodes, not above the {best_name} "
+                               f"policy's {best['mean']} ± {best['std']}")
+        print(f"{task}: sac {'kept' if row['sac'] else 'left out'}")
+    _save(data)
+
+
+def table() -> str:
+    """The reference scores as the markdown table of docs/guides.md."""
+    def cell(e):
+        return f"{e['mean']:.1f} ± {e['std']:.1f}" if e else "—"
+
+    lines = ["| task | random | guide-switched | guide share (switched) | SAC | SAC budget |", "|---|---|---|---|---|---|"]
+    for task, row in _load()["tasks"].items():
+        sac = row.get("sac")
+        m = row.get("sac_measured")
+        budget = m["budget"].replace(", seed 0", "") if m else "not run"
+        sac_cell = cell(sac) if sac else f"left out (measured {cell(m)})" if m else "—"
+        lines.append(f"| `{task}` | {cell(row['random'])} | {cell(row['switched'])} | "
+                     f"{row['switched']['guide_share']:.2f} | {sac_cell} | {budget} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["rollouts"]:
+        rollouts()
+    elif sys.argv[1:2] == ["sac"] and len(sys.argv) in (3, 4):
+        sac(sys.argv[2], *(int(a) for a in sys.argv[3:]))
+    elif sys.argv[1:2] == ["decide"]:
+        decide()
+    elif sys.argv[1:2] == ["table"]:
+        print(table())
+    else:
+        sys.exit(__doc__)
