@@ -18,9 +18,11 @@ from rllg_envs.guide import (
     GuideUnavailableError,
     UnknownGuideError,
     available_guides,
+    degrade,
     make_guide,
 )
 from rllg_envs.registration import TASKS, UnknownTaskError, register_all, task_spec
+from rllg_envs.scores import normalize_score, reference_scores
 
 __version__ = "0.1.0"
 
@@ -33,7 +35,10 @@ __all__ = [
     "UnknownGuideError",
     "UnknownTaskError",
     "available_guides",
+    "degrade",
     "make_guide",
+    "normalize_score",
+    "reference_scores",
     "task_spec",
     "__version__",
 ]

@@ -1,0 +1,63 @@
+"""Reference scores of every task, shipped as data, and the normalisation they define.
+
+``reference_scores.json`` (next to this module) holds, per task id (the version is part
+of the id, e.g. ``-v0``), the mean episode return of three policies with the episodes
+and seeds they were measured on:
+
+* ``random``: uniform actions in [-1, 1];
+* ``switched``: the task's default guide where λ(s) ≥ 0.5, uniform random elsewhere;
+* ``sac``: a SAC policy trained on the task for the stated budget, acting
+  deterministically; ``null`` where SAC did not learn within the budget (the measured
+  value and the reason are in ``sac_note``).
+
+``benchmarks/reference_scores.py`` regenerates the file.  See ``docs/guides.md``.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+
+REFERENCE_SCORES = Path(__file__).resolve().parent / "reference_scores.json"
+
+__all__ = ["reference_scores", "normalize_score"]
+
+POLICIES = ("random", "switched", "sac")
+
+
+@lru_cache(maxsize=1)
+def _load() -> dict:
+    return json.loads(REFERENCE_SCORES.read_text())
+
+
+def reference_scores(task_id: str | None = None) -> dict:
+    """All reference scores, or those of one task (a copy; ``"rllg_envs:"`` prefix allowed)."""
+    data = _load()["tasks"]
+    if task_id is None:
+        return json.loads(json.dumps(data))
+    key = task_id.split(":", 1)[1] if task_id.startswith("rllg_envs:") else task_id
+    if key not in data:
+        raise KeyError(f"no reference scores for {task_id!r}; known: {sorted(data)}")
+    return json.loads(json.dumps(data[key]))
+
+
+def normalize_score(task_id: str, ret, low: str = "random", high: str = "sac"):
+    """``(ret − low) / (high − low)``: 0 = the random policy, 1 = the trained SAC.
+
+    ``low`` / ``high`` name other reference policies (e.g. ``high="switched"``).  Works
+    on a number or a numpy array.  Raises ``ValueError`` where a reference is missing
+    (SAC not trained within the budget) rather than normalising by an invented value.
+    """
+    scores = reference_scores(task_id)
+    ends = []
+    for which in (low, high):
+        if which not in POLICIES:
+            raise KeyError(f"{task_id}: unknown reference {which!r}; use one of {POLICIES}")
+        if scores[which] is None:
+            raise ValueError(f"{task_id}: no {which!r} reference score: {scores.get(which + '_note', 'not measured')}")
+        ends.append(scores[which]["mean"])
+    lo, hi = ends
+    if hi == lo:
+        raise ValueError(f"{task_id}: the {low!r} and {high!r} references are equal ({lo}); cannot normalise")
+    return (ret - lo) / (hi - lo)
