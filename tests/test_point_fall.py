@@ -364,7 +364,7 @@ def test_check_env(reward):
 def test_lambda_is_one_until_the_block_is_in():
     env = gym.make(TASK)
     _, info = env.reset(seed=2)
-    assert set(info) == {"cost", "lambda"} and info["lambda"] == 1.0
+    assert set(info) == {"cost", "lambda", "guide_action"} and info["lambda"] == 1.0
     solver = Solver(env.unwrapped)
     for _ in range(60):
         obs, _, _, _, info = env.step(solver())
