@@ -1,0 +1,90 @@
+"""Render the picture of every task page: ``docs/img/<slug>.png``.
+
+Each picture is one frame of the env's own ``render_mode="rgb_array"`` render, taken
+mid-episode under the guide-switched policy (the task's default guide where
+λ(s) ≥ 0.5, seeded uniform random actions elsewhere), so the page shows the task as a
+guided agent first sees it.
+
+    python docs/render_tasks.py                 # all six tasks
+    python docs/render_tasks.py --task RLLG/PointFall-v0
+
+The dm_control tasks render with MuJoCo's OpenGL: on a machine without a display set
+``MUJOCO_GL=egl`` (the package's default when ``DISPLAY`` is unset) or ``MUJOCO_GL=osmesa``.
+Needs Pillow (installed with matplotlib, the ``bench`` extra).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import rllg_envs
+
+IMG = Path(__file__).resolve().parent / "img"
+
+#: Per task: frame size (width, height), the episode seed, and how many switched-policy
+#: steps to take before the frame (mid-episode, chosen so that the frame shows the task's
+#: point: the ball swinging under the cup, the cart off centre, the block being pushed ...).
+SHOTS = {
+    "RLLG/BallInCup-v0": dict(size=(400, 400), seed=0, steps=120),
+    "RLLG/PointMass-v0": dict(size=(400, 400), seed=0, steps=40),
+    "RLLG/PointFall-v0": dict(size=(300, 450), seed=0, steps=150),
+    "RLLG/SafeCartpole-v0": dict(size=(400, 400), seed=0, steps=150),
+    "RLLG/PointCircle-v0": dict(size=(400, 400), seed=0, steps=120),
+    "RLLG/PointReach-v0": dict(size=(400, 400), seed=0, steps=100),
+}
+
+
+def slug(task: str) -> str:
+    """``RLLG/SafeCartpole-v0`` -> ``safe-cartpole``: the name of the page and picture."""
+    name = task.split("/", 1)[1].rsplit("-v", 1)[0]
+    out = "".join("-" + c.lower() if c.isupper() and i else c.lower() for i, c in enumerate(name))
+    return out
+
+
+def frame(task: str, size=(400, 400), seed: int = 0, steps: int = 100) -> np.ndarray:
+    """One ``rgb_array`` frame after ``steps`` steps of the switched policy."""
+    width, height = size
+    env = gym.make(task, render_mode="rgb_array", width=width, height=height)
+    rng = np.random.default_rng(seed)
+    try:
+        _, info = env.reset(seed=seed)
+        for _ in range(steps):
+            if info.get("lambda", 0.0) >= 0.5 and "guide_action" in info:
+                action = info["guide_action"]
+            else:
+                action = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
+            _, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                _, info = env.reset()
+        return np.asarray(env.render())
+    finally:
+        env.close()
+
+
+def save_png(image: np.ndarray, path: Path) -> None:
+    from PIL import Image
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # An adaptive 256-colour palette keeps the files small (well under 200 KB).
+    Image.fromarray(image).quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", action="append", help="task id (repeatable; default: all six)")
+    parser.add_argument("--out", type=Path, default=IMG, help="folder of the PNGs (default docs/img)")
+    args = parser.parse_args(argv)
+    for task in args.task or list(SHOTS):
+        rllg_envs.task_spec(task)
+        path = args.out / f"{slug(task)}.png"
+        save_png(frame(task, **SHOTS[task]), path)
+        print(f"{task}: {path} ({path.stat().st_size // 1024} KB)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
