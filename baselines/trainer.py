@@ -33,7 +33,7 @@ from rllg_envs.baselines.agents import AGENTS, make_agent
 from rllg_envs.baselines.config import beta_schedule, task_defaults, with_overrides
 from rllg_envs.baselines.replay import FIELDS, ReplayBuffer
 from rllg_envs.baselines.sac import SACConfig
-from rllg_envs.guide import Guide, GuideUnavailableError, make_guide
+from rllg_envs.guide import Guide
 
 CSV_COLUMNS = (
     "epoch", "env_steps", "eval_return", "eval_return_std", "eval_violations", "eval_guide_share",
@@ -97,7 +97,7 @@ def _atomic_write(path: Path, write) -> None:
 
 
 class Trainer:
-    def __init__(self, config: TrainConfig, resume: bool = False):
+    def __init__(self, config: TrainConfig, resume: bool = False, guide: Guide | None = None):
         config.validate()
         self.config = c = config
         self.out = Path(c.out)
@@ -108,7 +108,7 @@ class Trainer:
         self.env = gym.make(c.env, **c.env_kwargs)
         self.eval_envs = [gym.make(c.env, **c.env_kwargs) for _ in range(c.eval_episodes)]
         obs_dim, act_dim = self.env.observation_space.shape[0], self.env.action_space.shape[0]
-        self.guide = self._guide(obs_dim, act_dim)
+        self.guide = self._guide(guide)
         sac_config = SACConfig(
             obs_dim=obs_dim, act_dim=act_dim, hidden=tuple(self.defaults.hidden),
             activation=self.defaults.activation, q_activation=self.defaults.q_activation,
@@ -128,15 +128,22 @@ class Trainer:
             self._fresh_start()
 
     # ------------------------------------------------------------------ setup
-    def _guide(self, obs_dim: int, act_dim: int) -> Guide | None:
-        try:
-            guide = make_guide(self.config.env) if self.config.env.startswith("RLLG/") else None
-        except GuideUnavailableError as err:
-            if AGENTS[self.config.agent].uses_guide:
-                raise ValueError(f"agent {self.config.agent} needs a guide: {err}") from None
-            return None
-        if guide is None and AGENTS[self.config.agent].uses_guide:
-            raise ValueError(f"agent {self.config.agent} needs a guide; {self.config.env} has none registered")
+    def _guide(self, guide: Guide | None) -> Guide | None:
+        """The guide the agent sees: the one given, else the env's own.
+
+        An RLLG env resolves its ``guide`` kwarg (a name, a degraded guide
+        ``{"name": ..., "noise": ...}``, ``None``), so ``env_kwargs`` reach the agent too.
+        """
+        if guide is None:
+            guide = getattr(self.env.unwrapped, "guide", None)
+        if guide is not None:
+            shape = (self.env.observation_space.shape[0], self.env.action_space.shape[0])
+            if (guide.obs_dim, guide.action_dim) != shape:
+                raise ValueError(f"guide {guide.name} has dims ({guide.obs_dim}, {guide.action_dim}); "
+                                 f"{self.config.env} has (obs, act) = {shape}")
+        elif AGENTS[self.config.agent].uses_guide:
+            raise ValueError(f"agent {self.config.agent} needs a guide; {self.config.env} has none "
+                             "(not an RLLG task, or guide=None): pass Trainer(..., guide=...)")
         return guide
 
     def _guide_of(self, obs: np.ndarray):
@@ -375,8 +382,9 @@ def versions() -> dict:
     }
 
 
-def train(config: TrainConfig, resume: bool = False) -> list[dict]:
-    trainer = Trainer(config, resume=resume)
+def train(config: TrainConfig, resume: bool = False, guide: Guide | None = None) -> list[dict]:
+    """Run (or continue) one training run; ``guide`` for tasks without their own."""
+    trainer = Trainer(config, resume=resume, guide=guide)
     try:
         return trainer.run()
     finally:

@@ -110,3 +110,33 @@ def test_cli_train_writes_metrics(tmp_path, capsys):
     rows = _rows(out)
     assert len(rows) == 1 and float(rows[0]["beta"]) == 0.5 and np.isfinite(float(rows[0]["loss_q"]))
     assert (out / "config.json").exists() and (out / "checkpoint.pt").exists()
+
+
+def _toy_guide_action(obs):
+    return obs.copy()  # the optimal action of MatchTarget
+
+
+def _toy_confidence(obs):
+    return np.ones(len(obs), dtype=np.float32)
+
+
+def test_a_user_guide_on_a_task_that_is_not_ours(tmp_path):
+    from rllg_envs import FunctionGuide
+
+    guide = FunctionGuide(_toy_guide_action, _toy_confidence, 2, 2, name="toy_guide")
+    config = TrainConfig(agent="sag", env="Toy/MatchTarget-v0", epochs=1, steps_per_epoch=100, start_steps=100,
+                         eval_episodes=2, out=str(tmp_path / "toy"), compile=False, progress=False)
+    rows = train(config, guide=guide)
+    # The guide is optimal and trusted everywhere: SAG acts with it on every step.
+    assert rows[0]["guide_share"] == 1.0 and rows[0]["eval_return"] == 0.0
+
+
+def test_the_envs_degraded_guide_reaches_the_agent(tmp_path):
+    config = TrainConfig(agent="sag", env="RLLG/SafeCartpole-v0", epochs=1, steps_per_epoch=50, batch_size=16,
+                         start_steps=50, eval_episodes=1, out=str(tmp_path / "deg"), compile=False, progress=False,
+                         env_kwargs={"guide": {"name": "default", "slowdown": 0.5}})
+    trainer = Trainer(config)
+    trainer.run_epoch()
+    # −sign(x) at half force, wherever it is stored (the cart is never exactly at 0).
+    assert np.all(np.abs(trainer.buffer.data["ga"][:50]) == 0.5)
+    trainer.close()
