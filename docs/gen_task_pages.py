@@ -331,6 +331,11 @@ def reference_section(task: str) -> str:
         eps = f"{shown['episodes']} ({shown['seeds']})" if shown else "—"
         viol = shown["violations"] if shown else "—"
         rows.append(f"| {label} | {_score_cell(x)} | {eps} | {viol} | {note} |")
+    if rllg_envs.task_spec(task).safety and s["random"] and s["random"]["violations"] == 0:
+        rows += ["", "Uniform random actions did not violate in these episodes either: violations come "
+                 "from directed behaviour, which a learning agent develops (see the description), so the "
+                 "guide's safety value shows in an agent's training violations (`train_violations` in "
+                 "`metrics.csv`, the safety table of `rllg report`) rather than in this table."]
     return "\n".join([
         "From `rllg_envs/reference_scores.json`, read with `rllg_envs.reference_scores(task)`; "
         "`rllg_envs.normalize_score(task, ret)` = (ret − random) / (SAC − random).  Random: "
