@@ -106,9 +106,14 @@ class Trainer:
         torch.set_num_threads(1)  # small matmuls: one thread is faster and reproducible
 
         self.env = gym.make(c.env, **c.env_kwargs)
-        self.eval_envs = [gym.make(c.env, **c.env_kwargs) for _ in range(c.eval_episodes)]
         obs_dim, act_dim = self.env.observation_space.shape[0], self.env.action_space.shape[0]
         self.guide = self._guide(guide)
+        # Each guide evaluation happens once: in training the env's own info carries λ and
+        # a_g when the agent's guide is the env's; in evaluation one batched call serves
+        # all episodes, so the evaluation envs need not evaluate it again.
+        self._guide_in_info = self.guide is not None and self.guide is getattr(self.env.unwrapped, "guide", None)
+        eval_kwargs = {**c.env_kwargs, "guide": None} if c.env in rllg_envs.TASKS else c.env_kwargs
+        self.eval_envs = [gym.make(c.env, **eval_kwargs) for _ in range(c.eval_episodes)]
         sac_config = SACConfig(
             obs_dim=obs_dim, act_dim=act_dim, hidden=tuple(self.defaults.hidden),
             activation=self.defaults.activation, q_activation=self.defaults.q_activation,
@@ -146,7 +151,10 @@ class Trainer:
                              "(not an RLLG task, or guide=None): pass Trainer(..., guide=...)")
         return guide
 
-    def _guide_of(self, obs: np.ndarray):
+    def _guide_of(self, obs: np.ndarray, info: dict | None = None):
+        """(λ, a_g) of one observation or a batch; from ``info`` when the env computed them."""
+        if info is not None and self._guide_in_info:
+            return info["lambda"], info["guide_action"]
         if self.guide is None:
             return np.zeros(obs.shape[:-1], np.float32), np.zeros(obs.shape[:-1] + self.env.action_space.shape, np.float32)
         action, lam = self.guide(obs)
@@ -160,8 +168,8 @@ class Trainer:
                   "schedule": asdict(self.schedule) if self.schedule else None, "versions": versions()}
         (self.out / "config.json").write_text(json.dumps(config, indent=2, default=str))
         write_metrics_header(self.out / "metrics.csv")
-        self.obs, _ = self.env.reset(seed=self.config.seed)
-        self.lam, self.ga = self._guide_of(self.obs)
+        self.obs, info = self.env.reset(seed=self.config.seed)
+        self.lam, self.ga = self._guide_of(self.obs, info)
         self.episode_return = 0.0
 
     # -------------------------------------------------------------- protocol
@@ -193,15 +201,15 @@ class Trainer:
                 action = self.rng.uniform(-1.0, 1.0, action.shape).astype(np.float32)
             guided_steps += guided
             next_obs, reward, terminated, truncated, info = self.env.step(action)
-            next_lam, next_ga = self._guide_of(next_obs)
+            next_lam, next_ga = self._guide_of(next_obs, info)
             self.buffer.add(self.obs, action, reward, next_obs, float(terminated), self.lam, self.ga, next_lam, next_ga)
             self.train_violations += int(info.get("cost", 0.0) > 0)
             self.episode_return += reward
             if terminated or truncated:
                 finished.append(self.episode_return)
                 self.episode_return = 0.0
-                next_obs, _ = self.env.reset()
-                next_lam, next_ga = self._guide_of(next_obs)
+                next_obs, reset_info = self.env.reset()
+                next_lam, next_ga = self._guide_of(next_obs, reset_info)
             self.obs, self.lam, self.ga = next_obs, next_lam, next_ga
             if len(self.buffer) >= c.batch_size:
                 sums += agent.update_stacked(self.buffer.sample(c.batch_size, self.rng))
