@@ -64,6 +64,26 @@ def test_seeded_determinism(task_id):
     assert not np.array_equal(a[0], c[0])
 
 
+def test_seeded_reset_does_not_depend_on_the_past(task_id):
+    """A used env and a fresh one give the same episode for the same seed."""
+
+    def episode(env, seed):
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for t in range(40):
+            obs, _, term, trunc, _ = env.step(np.full(env.action_space.shape, np.sin(t), dtype=np.float32))
+            out.append(obs)
+            if term or trunc:
+                break
+        return np.array(out)
+
+    used, fresh = gym.make(task_id).unwrapped, gym.make(task_id).unwrapped
+    episode(used, 5)
+    np.testing.assert_array_equal(episode(used, 9), episode(fresh, 9))
+    used.close()
+    fresh.close()
+
+
 def test_info_keys_identical_on_reset_and_step(task_id):
     env = gym.make(task_id)
     _, info0 = env.reset(seed=0)

@@ -132,21 +132,6 @@ def test_lambda_and_guide_follow_x():
     env.close()
 
 
-def test_seeded_reset_does_not_depend_on_the_past():
-    def episode(env, seed):
-        obs, _ = env.reset(seed=seed)
-        out = [obs]
-        for t in range(40):
-            out.append(env.step(np.array([np.sin(t), np.cos(t)], dtype=np.float32))[0])
-        return np.array(out)
-
-    used, fresh = PointCircleEnv(), PointCircleEnv()
-    episode(used, 5)
-    np.testing.assert_array_equal(episode(used, 9), episode(fresh, 9))
-    used.close()
-    fresh.close()
-
-
 def test_instances_do_not_interfere():
     a, b, alone = PointCircleEnv(guide=None), PointCircleEnv(guide=None), PointCircleEnv(guide=None)
     a.reset(seed=1)

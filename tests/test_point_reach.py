@@ -129,21 +129,6 @@ def test_walls_are_not_obstacles():
     env.close()
 
 
-def test_seeded_reset_does_not_depend_on_the_past():
-    def episode(env, seed):
-        obs, _ = env.reset(seed=seed)
-        out = [obs]
-        for t in range(40):
-            out.append(env.step(np.array([np.sin(t), np.cos(t)], dtype=np.float32))[0])
-        return np.array(out)
-
-    used, fresh = PointReachEnv(), PointReachEnv()
-    episode(used, 5)
-    np.testing.assert_array_equal(episode(used, 9), episode(fresh, 9))
-    used.close()
-    fresh.close()
-
-
 def test_guide_points_away_from_the_nearest_obstacle():
     env = gym.make(TASK)
     obs, info = env.reset(seed=0)
