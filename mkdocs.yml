@@ -70,7 +70,10 @@ nav:
   - Guides, quality and reference scores: guides.md
   - Reference agents: agents.md
   - Benchmarking: benchmarking.md
+  - Reproduction: results.md
   - Measured speeds:
+      - Agents vs Stable-Baselines3: benchmarks/agent_speed.md
+      - dm_control tasks: benchmarks/dm_control_speed.md
       - Bullet tasks: benchmarks/bullet_speed.md
       - Point-Fall: benchmarks/point_fall_speed.md
   - API reference:
