@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
 from dm_control.suite import ball_in_cup, base
-from gymnasium import spaces
 
 from rllg_envs.envs.dm_control_bridge import DmControlEnv
 from rllg_envs.layouts import BallInCupObs
@@ -90,6 +88,7 @@ class BallInCupEnv(DmControlEnv):
 
     task_id = "RLLG/BallInCup-v0"
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    layout = BallInCupObs
     control_timestep = 0.02
 
     def __init__(self, *, start: str = "below", **kwargs):
@@ -100,13 +99,3 @@ class BallInCupEnv(DmControlEnv):
     def _build(self, start):
         physics = ball_in_cup.Physics.from_xml_string(*ball_in_cup.get_model_and_assets())
         return physics, _Catch(_BELOW_Z if start == "below" else _STOCK_Z)
-
-    def _observation_space(self):
-        return spaces.Box(-np.inf, np.inf, shape=(len(BallInCupObs),), dtype=np.float32)
-
-    def _observation(self):
-        data = self._physics.data
-        obs = np.empty(len(BallInCupObs), dtype=np.float32)
-        obs[:4] = data.qpos
-        obs[4:] = data.qvel
-        return obs

@@ -21,11 +21,14 @@ from rllg_envs.envs.base import RLLGEnv
 class DmControlEnv(RLLGEnv):
     """Base of the dm_control tasks.
 
-    Subclasses implement :meth:`_build` (physics and task), :meth:`_observation` (a flat
-    float32 vector in the task's layout) and optionally :meth:`_penalty` (safety).
+    Subclasses implement :meth:`_build` (physics and task) and optionally
+    :meth:`_observation` / :meth:`_observation_space` (default: qpos then qvel) and
+    :meth:`_penalty` (safety).
     """
 
     control_timestep: float
+    #: The task's observation layout (``rllg_envs.layouts``), checked against the space.
+    layout: type
 
     def __init__(self, *, render_mode=None, guide="default", width: int = 480, height: int = 480, camera_id: int = 0, **task_kwargs):
         super().__init__(render_mode=render_mode, guide=guide, width=width, height=height, camera_id=camera_id, **task_kwargs)
@@ -37,6 +40,8 @@ class DmControlEnv(RLLGEnv):
         assert np.all(low == -1.0) and np.all(high == 1.0), "dm_control actuators are expected in [-1, 1]"
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self._physics.model.nu,), dtype=np.float32)
         self.observation_space = self._observation_space()
+        if self.observation_space.shape != (len(self.layout),):
+            raise AssertionError(f"{self.task_id}: observation {self.observation_space.shape} != layout {self.layout.__name__}")
         self._setup_guide()
 
     # --- to implement -------------------------------------------------------------
@@ -44,10 +49,18 @@ class DmControlEnv(RLLGEnv):
         raise NotImplementedError
 
     def _observation_space(self) -> spaces.Box:
-        raise NotImplementedError
+        """Default: qpos then qvel, unbounded (joint limits are soft)."""
+        model = self._physics.model
+        return spaces.Box(-np.inf, np.inf, shape=(model.nq + model.nv,), dtype=np.float32)
 
     def _observation(self) -> np.ndarray:
-        raise NotImplementedError
+        """Default: qpos then qvel, as float32 (the layout of Ball-in-Cup and Point-Mass)."""
+        data = self._physics.data
+        nq = len(data.qpos)
+        obs = np.empty(nq + len(data.qvel), dtype=np.float32)
+        obs[:nq] = data.qpos
+        obs[nq:] = data.qvel
+        return obs
 
     def _penalty(self, reward: float) -> tuple[float, float, bool]:
         """(reward, cost, terminated) after the task's own reward; no penalty by default."""

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
 from dm_control.suite import point_mass
-from gymnasium import spaces
 
 from rllg_envs.envs.dm_control_bridge import DmControlEnv
 from rllg_envs.layouts import PointMassObs
@@ -66,6 +64,7 @@ class PointMassEnv(DmControlEnv):
 
     task_id = "RLLG/PointMass-v0"
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    layout = PointMassObs
     control_timestep = 0.02
 
     def __init__(self, *, target_size: float = STOCK_TARGET_SIZE, **kwargs):
@@ -77,14 +76,3 @@ class PointMassEnv(DmControlEnv):
         physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
         physics.named.model.geom_size["target", 0] = target_size
         return physics, point_mass.PointMass(randomize_gains=False)
-
-    def _observation_space(self):
-        # Soft joint limits can be overshot slightly, so positions are not bounded.
-        return spaces.Box(-np.inf, np.inf, shape=(len(PointMassObs),), dtype=np.float32)
-
-    def _observation(self):
-        data = self._physics.data
-        obs = np.empty(len(PointMassObs), dtype=np.float32)
-        obs[:2] = data.qpos
-        obs[2:] = data.qvel
-        return obs

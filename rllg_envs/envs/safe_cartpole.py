@@ -75,6 +75,7 @@ class SafeCartpoleEnv(DmControlEnv):
 
     task_id = "RLLG/SafeCartpole-v0"
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+    layout = SafeCartpoleObs
     control_timestep = 0.01
 
     def _build(self):
