@@ -4,9 +4,9 @@ Why not ``control.Environment`` + Shimmy: the three tasks need flat observations
 fixed order (``rllg_envs.layouts``), their own start distributions and penalties, and all
 randomness from Gymnasium's seeded generator.  Stepping the physics directly and reading
 the observation straight out of ``physics.data`` does all of that and skips the
-observation dicts, ``TimeStep`` objects and flattening of the generic path, so the
-wrapper costs less than the stock dm_control step it replaces (see
-``benchmarks/env_speed.py``).
+observation dicts, ``TimeStep`` objects and flattening of the generic path: with the
+guide off a step costs the same as dm_control's own (within a few per cent) or less
+(Safe Cartpole: 1.36x faster); see ``benchmarks/dm_control_speed.py``.
 """
 
 from __future__ import annotations
