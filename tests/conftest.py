@@ -41,3 +41,16 @@ def switched_policy(env, rng):
         return rng.uniform(low, high).astype(np.float32)
 
     return act
+
+
+def held_random_policy(env, rng, hold=10):
+    """Uniform random actions, each held for ``hold`` steps (i.i.d. ones barely move the ball)."""
+    state = {"a": None, "t": 0}
+
+    def act(obs, info):
+        if state["t"] % hold == 0:
+            state["a"] = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+        state["t"] += 1
+        return state["a"]
+
+    return act

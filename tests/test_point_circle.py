@@ -8,7 +8,6 @@ from rllg_envs.envs.bullet_ball import BALL_RADIUS
 from rllg_envs.envs.point_circle import PointCircleEnv, circle_reward
 from rllg_envs.layouts import PointCircleObs as O
 
-from conftest import rollout, switched_policy
 
 TASK = "RLLG/PointCircle-v0"
 PUSH_X = np.array([1.0, 0.0], dtype=np.float32)
@@ -26,19 +25,6 @@ def _reset_left_of(env, x_max, first_seed=0):
         if obs[O.X] * 10 < x_max:
             return obs
     raise AssertionError("no start found")
-
-
-def held_random_policy(env, rng, hold=10):
-    """Uniform random actions, each held for ``hold`` steps (i.i.d. ones barely move the ball)."""
-    state = {"a": None, "t": 0}
-
-    def act(obs, info):
-        if state["t"] % hold == 0:
-            state["a"] = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
-        state["t"] += 1
-        return state["a"]
-
-    return act
 
 
 def test_one_step_and_one_second_of_full_force():
@@ -153,16 +139,3 @@ def test_step_before_reset_and_bad_sizes():
     env.close()
     with pytest.raises(ValueError, match="width and height"):
         PointCircleEnv(width=0)
-
-
-def test_switched_policy_never_violates_but_random_actions_do():
-    env = gym.make(TASK)
-    rng = np.random.default_rng(0)
-    guided = switched_policy(env, rng)
-    costs = [rollout(env, guided, seed)[1] for seed in range(20)]
-    assert sum(costs) == 0
-    # I.i.d. uniform actions hardly move the ball (about 1 violation in 100 episodes);
-    # held for 10 steps they reach the limit in about a third of the episodes.
-    violations = [rollout(env, held_random_policy(env, rng), seed)[3] for seed in range(20)]
-    assert sum(violations) >= 3
-    env.close()

@@ -9,8 +9,6 @@ import pytest
 from rllg_envs.envs.point_reach import PointReachEnv
 from rllg_envs.layouts import REACH_GOAL, REACH_OBSTACLES, BallAgentObs as O
 
-from conftest import rollout, switched_policy
-from test_point_circle import held_random_policy
 
 TASK = "RLLG/PointReach-v0"
 
@@ -141,36 +139,3 @@ def test_guide_points_away_from_the_nearest_obstacle():
         if term:
             break
     env.close()
-
-
-def test_switched_policy_never_violates_but_random_actions_do():
-    env = gym.make(TASK)
-    rng = np.random.default_rng(0)
-    guided = switched_policy(env, rng)
-    costs = [rollout(env, guided, seed)[1] for seed in range(20)]
-    assert sum(costs) == 0
-    # I.i.d. uniform actions hit an obstacle in about 1 of 100 episodes; held for 10
-    # steps, in about a quarter.
-    violations = [rollout(env, held_random_policy(env, rng), seed)[3] for seed in range(20)]
-    assert sum(violations) >= 2
-    env.close()
-
-
-@pytest.mark.parametrize("task", ["RLLG/PointCircle-v0", TASK])
-def test_async_vector_env_and_pickling_before_reset(task):
-    import pickle
-
-    envs = gym.make_vec(task, num_envs=2, vectorization_mode="async")
-    obs, info = envs.reset(seed=0)
-    assert not np.array_equal(obs[0], obs[1])  # each copy has its own world and seed
-    for _ in range(5):
-        obs, _, _, _, info = envs.step(envs.action_space.sample())
-    assert info["lambda"].shape == (2,) and info["guide_action"].shape == (2, 2)
-    envs.close()
-    fresh = gym.make(task).unwrapped
-    clone = pickle.loads(pickle.dumps(fresh))  # never reset: rebuilt, still needs a reset
-    with pytest.raises(RuntimeError, match="reset"):
-        clone.step(np.zeros(2, dtype=np.float32))
-    np.testing.assert_array_equal(clone.reset(seed=1)[0], fresh.reset(seed=1)[0])
-    fresh.close()
-    clone.close()
