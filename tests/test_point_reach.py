@@ -139,3 +139,23 @@ def test_guide_points_away_from_the_nearest_obstacle():
         if term:
             break
     env.close()
+
+
+@pytest.mark.parametrize("task", ["RLLG/PointCircle-v0", TASK])
+def test_async_vector_env_and_pickling_before_reset(task):
+    import pickle
+
+    envs = gym.make_vec(task, num_envs=2, vectorization_mode="async")
+    obs, info = envs.reset(seed=0)
+    assert not np.array_equal(obs[0], obs[1])  # each copy has its own world and seed
+    for _ in range(5):
+        obs, _, _, _, info = envs.step(envs.action_space.sample())
+    assert info["lambda"].shape == (2,) and info["guide_action"].shape == (2, 2)
+    envs.close()
+    fresh = gym.make(task).unwrapped
+    clone = pickle.loads(pickle.dumps(fresh))  # never reset: rebuilt, still needs a reset
+    with pytest.raises(RuntimeError, match="reset"):
+        clone.step(np.zeros(2, dtype=np.float32))
+    np.testing.assert_array_equal(clone.reset(seed=1)[0], fresh.reset(seed=1)[0])
+    fresh.close()
+    clone.close()
