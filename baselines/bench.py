@@ -20,11 +20,12 @@ reported as failed rather than overwritten.
 Agents: the reference names (:data:`~rllg_envs.baselines.agents.AGENTS`), ``sb3:ALGO`` (the
 Stable-Baselines3 adapter) or ``module:Class`` (the protocol of
 :mod:`~rllg_envs.baselines.third_party`).  ``--grid KEY=V1,V2`` values apply to the agents
-they concern: ``phi`` to PAG, ``beta`` to PIG/PAG/RG, ``delta`` where the agent's β schedule
-on that task uses δ, ``lambda_threshold`` to the guided agents, ``hidden``, ``replay_size``,
+they concern: ``phi`` to PAG, ``beta`` to PIG/PAG/RG, ``delta`` and ``schedule_period``
+(epochs per step of κ, the paper's 50) where the agent's β schedule on that task uses δ,
+``lambda_threshold`` to the guided agents, ``hidden``, ``replay_size``,
 ``batch_size`` to every reference agent; a third-party agent gets every key that its
 ``__init__`` names, and, if it takes ``**kwargs``, every key except the reference-only ones
-(``phi``, ``beta``, ``delta``, ``lambda_threshold``).  An agent a key does not concern runs once.
+(``phi``, ``beta``, ``delta``, ``schedule_period``, ``lambda_threshold``).  An agent a key does not concern runs once.
 
 Backends: ``local`` (a process pool of ``--workers`` processes; 0 runs in this process) and
 ``ray`` (``--address`` of a cluster, or a local Ray).  A run that raises, or whose worker dies,
@@ -46,10 +47,10 @@ from pathlib import Path
 
 import rllg_envs
 from rllg_envs.baselines.agents import AGENTS, SCHEDULED
-from rllg_envs.baselines.config import task_defaults
+from rllg_envs.baselines.config import has_delta_schedule, task_defaults
 
 #: Grid keys that only reference agents understand.
-REFERENCE_ONLY = ("phi", "beta", "delta", "lambda_threshold")
+REFERENCE_ONLY = ("phi", "beta", "delta", "schedule_period", "lambda_threshold")
 #: Grid keys that are fields of :class:`~rllg_envs.baselines.trainer.TrainConfig`.
 REFERENCE_KEYS = REFERENCE_ONLY + ("hidden", "replay_size", "batch_size")
 #: Protocol fields that must match for a run directory to be continued.
@@ -163,9 +164,8 @@ def applies(agent: str, task: str, key: str) -> bool:
             return agent == "pag"
         if key == "beta":
             return agent in SCHEDULED
-        if key == "delta":
-            attractive = task_defaults(task).attractive
-            return (agent == "pig" and attractive) or (agent == "pag" and not attractive)
+        if key in ("delta", "schedule_period"):
+            return has_delta_schedule(agent, task)
         if key == "lambda_threshold":
             return AGENTS[agent].uses_guide
         return key in REFERENCE_KEYS

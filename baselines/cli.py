@@ -50,7 +50,8 @@ def _train(args) -> int:
     config = TrainConfig(
         agent=args.agent, env=args.env, seed=args.seed, epochs=args.epochs, steps_per_epoch=args.steps_per_epoch,
         eval_episodes=args.eval_episodes, start_steps=args.start_steps, hidden=args.hidden,
-        replay_size=args.replay_size, phi=args.phi, beta=args.beta, delta=args.delta, out=out,
+        replay_size=args.replay_size, phi=args.phi, beta=args.beta, delta=args.delta,
+        schedule_period=args.schedule_period, out=out,
         compile=not args.no_compile, progress=not args.quiet,
     )
     rows = train(config, resume=args.resume)
@@ -128,7 +129,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--replay-size", type=int)
     p.add_argument("--phi", type=float, help="PAG: bound Φ of the perturbation")
     p.add_argument("--beta", type=float, help="PIG/RG: β₀; PAG: scale of β_PAG")
-    p.add_argument("--delta", type=float, help="decay/growth factor δ of the β schedule (κ = epoch // 50)")
+    p.add_argument("--delta", type=float, help="decay/growth factor δ of the β schedule (κ = epoch // period)")
+    p.add_argument("--schedule-period", type=int,
+                   help="epochs per step of κ in the β schedule (default: the paper's 50)")
     p.add_argument("--out", help="run directory (default runs/<task>/<agent>/seed<N>)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--no-compile", action="store_true", help="eager updates (slower; no compile time)")

@@ -13,6 +13,10 @@ from dataclasses import dataclass, replace
 from rllg_envs.baselines.schedules import Schedule
 
 
+#: Epochs per step of κ in the β schedules (the paper's: κ = ⌊epoch / 50⌋).
+SCHEDULE_PERIOD = 50
+
+
 @dataclass(frozen=True)
 class TaskDefaults:
     hidden: tuple[int, ...]
@@ -48,20 +52,30 @@ def with_overrides(defaults: TaskDefaults, **overrides) -> TaskDefaults:
     return replace(defaults, **{k: v for k, v in overrides.items() if v is not None})
 
 
-def beta_schedule(agent: str, d: TaskDefaults, beta: float | None = None, delta: float | None = None) -> Schedule | None:
+def has_delta_schedule(agent: str, task_id: str) -> bool:
+    """Whether ``agent``'s β on ``task_id`` follows δ^κ (so δ and the period apply to it)."""
+    attractive = task_defaults(task_id).attractive
+    return (agent == "pig" and attractive) or (agent == "pag" and not attractive)
+
+
+def beta_schedule(agent: str, d: TaskDefaults, beta: float | None = None, delta: float | None = None,
+                  period: int | None = None) -> Schedule | None:
     """The paper's schedule of β for ``agent`` on a task with defaults ``d``.
 
     Attractive tasks: β_PAG = 1 constant, β_PIG = β₀·δ^κ.  Safety tasks: β_PIG constant,
     β_PAG = 1 − δ^κ (growing from 0: PAG starts as the guide).  RG: β_RG constant.
-    ``beta`` replaces β₀ (β_PAG's scale for PAG), ``delta`` replaces δ.
+    ``beta`` replaces β₀ (β_PAG's scale for PAG), ``delta`` replaces δ, ``period`` replaces
+    the paper's 50 epochs per step of κ (a short run can scale it to its budget: with the
+    paper's 50, β_PAG on a safety task stays 0 for the first 50 epochs).
     """
     delta = d.delta if delta is None else delta
+    period = SCHEDULE_PERIOD if period is None else period
     if agent == "pag":
         b = 1.0 if beta is None else beta
-        return Schedule("constant", b) if d.attractive else Schedule("grow", b, delta)
+        return Schedule("constant", b) if d.attractive else Schedule("grow", b, delta, period)
     if agent == "pig":
         b = d.beta_pig if beta is None else beta
-        return Schedule("decay", b, delta) if d.attractive else Schedule("constant", b)
+        return Schedule("decay", b, delta, period) if d.attractive else Schedule("constant", b)
     if agent == "rg":
         return Schedule("constant", d.beta_rg if beta is None else beta)
     return None

@@ -30,7 +30,7 @@ import torch
 
 import rllg_envs
 from rllg_envs.baselines.agents import AGENTS, make_agent
-from rllg_envs.baselines.config import beta_schedule, task_defaults, with_overrides
+from rllg_envs.baselines.config import beta_schedule, has_delta_schedule, task_defaults, with_overrides
 from rllg_envs.baselines.replay import FIELDS, ReplayBuffer
 from rllg_envs.baselines.sac import SACConfig
 from rllg_envs.guide import Guide
@@ -59,6 +59,7 @@ class TrainConfig:
     phi: float | None = None
     beta: float | None = None
     delta: float | None = None
+    schedule_period: int | None = None  # epochs per step of κ; default the paper's 50
     out: str = "runs/run"
     compile: bool = True
     progress: bool = True
@@ -73,13 +74,14 @@ class TrainConfig:
             raise ValueError(f"--beta does not apply to agent {self.agent} (only to {sorted(scheduled)})")
         if self.phi is not None and self.agent != "pag":
             raise ValueError(f"--phi does not apply to agent {self.agent} (only to pag)")
-        if self.delta is not None:
-            d = task_defaults(self.env)
-            uses_delta = (self.agent == "pig" and d.attractive) or (self.agent == "pag" and not d.attractive)
-            if not uses_delta:
+        for name in ("delta", "schedule_period"):
+            if getattr(self, name) is not None and not has_delta_schedule(self.agent, self.env):
                 raise ValueError(
-                    f"--delta does not apply to agent {self.agent} on {self.env}: its β is constant there"
+                    f"--{name.replace('_', '-')} does not apply to agent {self.agent} on {self.env}: "
+                    "its β is constant there"
                 )
+        if self.schedule_period is not None and self.schedule_period < 1:
+            raise ValueError(f"schedule_period must be >= 1, got {self.schedule_period}")
         for name in ("steps_per_epoch", "eval_episodes", "batch_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
@@ -119,7 +121,7 @@ class Trainer:
             activation=self.defaults.activation, q_activation=self.defaults.q_activation,
             batch_size=c.batch_size, lambda_threshold=c.lambda_threshold, extra={"phi": self.defaults.phi},
         )
-        self.schedule = beta_schedule(c.agent, self.defaults, c.beta, c.delta)
+        self.schedule = beta_schedule(c.agent, self.defaults, c.beta, c.delta, c.schedule_period)
         self.agent = make_agent(c.agent, sac_config, self.schedule, seed=c.seed, compile=c.compile)
         self.buffer = ReplayBuffer(obs_dim, act_dim, self.defaults.replay_size)
         self.rng = np.random.default_rng(c.seed)

@@ -201,6 +201,10 @@ def test_schedules_follow_the_paper():
     assert [pig_att(e) for e in (0, 50, 149)] == pytest.approx([2.0, 1.0, 0.5])
     assert beta_schedule("pig", safety, beta=0.5)(1000) == 0.5
     assert beta_schedule("sac", safety) is None
+    # A short run can scale κ's period to its budget: κ = epoch // 2 here.
+    pag_short = beta_schedule("pag", safety, delta=0.5, period=2)
+    assert [pag_short(e) for e in (0, 1, 2, 4)] == pytest.approx([0.0, 0.0, 0.5, 0.75])
+    assert beta_schedule("pag", attractive, period=2)(7) == 1.0  # constant there: no κ at all
     with pytest.raises(ValueError):
         Schedule("cosine", 1.0)
 

@@ -73,6 +73,11 @@ def test_grid_applies_each_key_to_the_agents_it_concerns():
     assert by_agent["sac"] == ["sac__hidden=32-32"]
     assert len(by_agent["pag"]) == 4 and "pag__delta=0.8_hidden=32-32_phi=0.3" in by_agent["pag"]
     assert by_agent["pig"] == ["pig__hidden=32-32"]  # δ is not PIG's on a safety task (β constant)
+    periods = bench.expand(["pag", "pig"], ["RLLG/SafeCartpole-v0", "RLLG/BallInCup-v0"], [0],
+                           {"schedule_period": [1]})
+    assert sorted(s.config_id for s in periods if s.params) == ["pag__schedule_period=1", "pig__schedule_period=1"]
+    assert {(s.agent, s.task) for s in periods if s.params} == {
+        ("pag", "RLLG/SafeCartpole-v0"), ("pig", "RLLG/BallInCup-v0")}
     assert len(specs) == 2 * (1 + 4 + 1)
     assert len({s.run_id for s in specs}) == len(specs)
     assert bench.RunSpec.from_json(specs[3].to_json()) == specs[3]
