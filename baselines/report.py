@@ -5,7 +5,8 @@ Reads every complete run below ``DIR`` (a ``summary.json`` beside its ``spec.jso
 ``DIR/report`` unless told otherwise:
 
 * ``auc.md`` / ``auc.csv`` — normalised AUC (:mod:`rllg_envs.baselines.metrics`), mean ± std
-  over seeds, of each agent's best configuration (highest mean AUC) per task, the paper's
+  over seeds, of each agent's best configuration per task (highest mean AUC on the seeds
+  all its configurations share, :func:`select_best`), the paper's
   "Total Mean" row, and beside it the paper's own table;
 * ``auc_configs.csv`` — the same for every configuration of the grid;
 * ``safety.md`` / ``safety.csv`` — cumulative training violations at the end of training and
@@ -192,12 +193,26 @@ def score(configs: list[Config], notes: list[str]) -> tuple[dict[str, float], di
         for c in group_:
             c.auc = (metrics.normalised_auc(c.curves, cr[task]) if cr[task] != 0
                      else np.full(len(c.runs), math.nan))
-    best: dict[tuple[str, str], Config] = {}
+    return cr, select_best(configs)
+
+
+def select_best(configs: list[Config]) -> dict[tuple[str, str], Config]:
+    """Each agent's best configuration per task: the highest mean AUC on the seeds that all of
+    its configurations share (so extra seeds run for the winner cannot change the choice);
+    on all of each configuration's seeds where they share none."""
+    grids: dict[tuple[str, str], list[Config]] = {}
     for c in configs:
-        key = (c.task, c.agent)
-        if key not in best or np.mean(c.auc) > np.mean(best[key].auc):
-            best[key] = c
-    return cr, best
+        grids.setdefault((c.task, c.agent), []).append(c)
+    best = {}
+    for key, grid in grids.items():
+        shared = set.intersection(*(set(c.seeds) for c in grid))
+
+        def selection_auc(c: Config) -> float:
+            on = [s in shared for s in c.seeds] if shared else [True] * len(c.seeds)
+            return float(np.mean(c.auc[on]))
+
+        best[key] = max(grid, key=selection_auc)  # the first of equals, in the sorted order
+    return best
 
 
 # --------------------------------------------------------------------------- tables
@@ -242,7 +257,8 @@ def auc_tables(out: Path, configs, cr, best) -> tuple[str, list[Path]]:
           f"(epochs per task: {k_text}).\n\n" + _markdown(["task"] + [agent_name(a) for a in agents], rows))
     chosen = [[task_name(t), agent_name(a), best[(t, a)].label, ", ".join(map(str, best[(t, a)].seeds))]
               for t in tasks for a in agents if (t, a) in best]
-    md += "\nConfigurations (the best of each agent's grid, by mean AUC) and seeds:\n\n"
+    md += ("\nConfigurations (the best of each agent's grid, by mean AUC on the seeds its configurations "
+           "share) and seeds:\n\n")
     md += _markdown(["task", "agent", "configuration", "seeds"], chosen)
     paper_rows = []
     for task in tasks:

@@ -64,6 +64,20 @@ def test_exponential_smoothing_and_band():
     assert metrics.iqm([0.0, 1.0, 2.0, 100.0]) == pytest.approx(1.5)
 
 
+def _config(config_id, seeds, aucs):
+    runs = [report.Run("T", "pig", config_id, {}, s, Path("."), []) for s in seeds]
+    return report.Config("T", "pig", config_id, {}, runs, np.zeros((len(seeds), 1)), np.array(aucs, float))
+
+
+def test_best_configuration_is_chosen_on_the_seeds_all_configurations_share():
+    # a: seeds 0-2 (mean 0.5); b: seeds 0-4, better on 0-2 (0.6) but worse on all five (0.4).
+    a = _config("pig__beta=1", [0, 1, 2], [0.5, 0.5, 0.5])
+    b = _config("pig__beta=2", [0, 1, 2, 3, 4], [0.6, 0.6, 0.6, 0.1, 0.1])
+    assert report.select_best([a, b])[("T", "pig")] is b  # extra seeds of the winner do not flip it
+    c = _config("pig__beta=5", [3, 4], [0.9, 0.9])  # no seed shared with a: all seeds are used
+    assert report.select_best([a, c])[("T", "pig")] is c
+
+
 # --------------------------------------------------------------------------- the grid
 def test_grid_applies_each_key_to_the_agents_it_concerns():
     grid = bench.parse_grid(["phi=0.3,0.5", "delta=0.8,0.9", "hidden=32-32"])
