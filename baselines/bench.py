@@ -40,6 +40,7 @@ import json
 import os
 import re
 import shutil
+import sys
 import time
 import traceback
 from dataclasses import asdict, dataclass, field
@@ -53,6 +54,9 @@ from rllg_envs.baselines.config import has_delta_schedule, task_defaults
 REFERENCE_ONLY = ("phi", "beta", "delta", "schedule_period", "lambda_threshold")
 #: Grid keys that are fields of :class:`~rllg_envs.baselines.trainer.TrainConfig`.
 REFERENCE_KEYS = REFERENCE_ONLY + ("hidden", "replay_size", "batch_size")
+#: Runs a worker process does before it is replaced: bounds what one process accumulates
+#: (compiled updates, see :data:`rllg_envs.baselines.sac.AGENTS_PER_PROCESS`; memory).
+RUNS_PER_WORKER = 16
 #: Protocol fields that must match for a run directory to be continued.
 PROTOCOL_FIELDS = ("steps_per_epoch", "eval_episodes", "start_steps")
 
@@ -376,7 +380,10 @@ def _local_map(specs: list[RunSpec], out: str, workers: int):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=min(workers, len(specs)), mp_context=mp.get_context("spawn")) as pool:
+    pool_options = {"max_workers": min(workers, len(specs)), "mp_context": mp.get_context("spawn")}
+    if sys.version_info >= (3, 11):
+        pool_options["max_tasks_per_child"] = RUNS_PER_WORKER
+    with ProcessPoolExecutor(**pool_options) as pool:
         futures = {pool.submit(run_one, spec.to_json(), out): spec for spec in specs}
         for future in as_completed(futures):
             spec = futures[future]
@@ -393,7 +400,7 @@ def _ray_map(specs: list[RunSpec], out: str, address: str | None, ray_init: dict
         raise ValueError(f"--backend ray needs Ray: pip install 'rllg-envs[ray]' ({err})") from None
     if not ray.is_initialized():
         ray.init(address=address, **(ray_init or {}))
-    remote = ray.remote(num_cpus=1, max_retries=0)(run_one)
+    remote = ray.remote(num_cpus=1, max_retries=0, max_calls=RUNS_PER_WORKER)(run_one)
     refs = {remote.remote(spec.to_json(), out): spec for spec in specs}
     while refs:
         done, _ = ray.wait(list(refs), num_returns=1)

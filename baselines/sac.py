@@ -27,6 +27,20 @@ from torch.func import grad as _func_grad
 from rllg_envs.baselines import networks as nets
 
 
+#: Compiled agents of distinct configurations one process may create.  Every agent class
+#: shares one ``_update`` code object, and each task/agent/size combination is a separate
+#: entry in dynamo's cache for it; dynamo's default of 8 made the 9th run in a reused sweep
+#: worker fail (``FailOnRecompileLimitHit``, fullgraph).  Sweep workers are recycled well
+#: before this (:data:`rllg_envs.baselines.bench.RUNS_PER_WORKER`).
+AGENTS_PER_PROCESS = 64
+
+
+def _allow_agents_per_process() -> None:
+    import torch._dynamo.config as dynamo_config
+
+    dynamo_config.recompile_limit = max(dynamo_config.recompile_limit, AGENTS_PER_PROCESS)
+
+
 @dataclass
 class SACConfig:
     obs_dim: int
@@ -118,6 +132,8 @@ class SAC:
         # One graph for the whole update.  Inductor's C++ wrapper removes most of the
         # Python overhead between its kernels (~1.7x faster updates at these sizes) at
         # the price of a longer first compile (~15-25 s, cached across runs).
+        if compile:
+            _allow_agents_per_process()
         self._update_fn = (
             torch.compile(self._update, fullgraph=True, dynamic=False, options={"cpp_wrapper": True})
             if compile

@@ -232,3 +232,20 @@ def test_log_prob_of_boundary_guide_actions_is_finite():
     out = nets.log_prob_of_action(mean, log_std, torch.tensor([[1.0], [-1.0]]))
     assert torch.isfinite(out).all()
     assert math.isclose(float(out[0]), float(out[1]), rel_tol=1e-6)
+
+
+def test_one_process_can_hold_many_compiled_agents(monkeypatch):
+    # Each task/agent/size combination is one dynamo cache entry of the shared update;
+    # dynamo's default (8) made the 9th run of a reused sweep worker fail.
+    import torch._dynamo.config as dynamo_config
+
+    from rllg_envs.baselines import sac
+
+    monkeypatch.setattr(dynamo_config, "recompile_limit", 8)
+    make_agent("sac", _config(), None, seed=0, compile=False)
+    assert dynamo_config.recompile_limit == 8  # eager agents leave dynamo alone
+    make_agent("sag", _config(), None, seed=0, compile=True)  # compiles lazily: cheap here
+    assert dynamo_config.recompile_limit == sac.AGENTS_PER_PROCESS > 8
+    from rllg_envs.baselines import bench
+
+    assert bench.RUNS_PER_WORKER < sac.AGENTS_PER_PROCESS  # workers are recycled first
