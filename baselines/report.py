@@ -14,7 +14,7 @@ Reads every complete run below ``DIR`` (a ``summary.json`` beside its ``spec.jso
   never violated during training);
 * ``rliable.md`` / ``rliable.csv`` — where the ``rliable`` package is installed: IQM and mean
   of the normalised AUC with 95 % stratified-bootstrap confidence intervals, per task and
-  over the tasks every agent has;
+  over all tasks (for the agents that have them all) and over the tasks every agent has;
 * ``curves_<task>.png`` — learning curves in the paper's style (each seed exponentially
   smoothed, mean over seeds, shaded ± half a standard deviation, one line per agent's best
   configuration); ``configs_<task>_<agent>.png`` where an agent has several configurations;
@@ -335,8 +335,10 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
     agents = sorted({a for _, a in best}, key=agent_key)
     scopes = [(task_name(t), [t]) for t in tasks]
     common = [t for t in tasks if all((t, a) in best for a in agents)]
-    if len(tasks) > 1 and common:
-        scopes.append((f"all tasks ({', '.join(task_name(t) for t in common)})", common))
+    if len(tasks) > 1:
+        scopes.append((f"all {len(tasks)} tasks", tasks))  # the agents that have every task
+        if common and common != tasks:
+            scopes.append((f"tasks every agent has ({', '.join(task_name(t) for t in common)})", common))
     rows, csv_rows = [], []
     for scope, ts in scopes:
         scores = {}
