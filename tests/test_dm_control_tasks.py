@@ -91,6 +91,25 @@ def test_ball_in_cup_reward_is_one_in_the_cup():
     assert r == 1.0 and info["lambda"] == 0.0
 
 
+def test_ball_in_cup_reward_equals_dm_control_in_target_everywhere():
+    # Our reward resolves the model indices once; it must agree with the stock named-index
+    # Physics.in_target on a grid of cup and ball offsets around and inside the cup.
+    env = gym.make("RLLG/BallInCup-v0").unwrapped
+    env.reset(seed=0)
+    physics, task = env.physics, env._task
+    rewards = []
+    for cup_x in (-0.1, 0.0, 0.2):
+        for dx in np.linspace(-0.1, 0.1, 11):
+            for dz in np.linspace(0.25, 0.45, 11):  # ball z offset; inside the cup near 0.35
+                with physics.reset_context():
+                    physics.named.data.qpos["cup_x"] = cup_x
+                    physics.named.data.qpos["ball_x"] = cup_x + dx
+                    physics.named.data.qpos["ball_z"] = dz
+                rewards.append(task.get_reward(physics))
+                assert rewards[-1] == physics.in_target()
+    assert 0 < sum(rewards) < len(rewards)  # both answers occur
+
+
 def test_point_mass_reward_only_near_target_and_target_size_kwarg():
     env = gym.make("RLLG/PointMass-v0").unwrapped
     env.reset(seed=0)

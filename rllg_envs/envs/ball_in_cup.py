@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from dm_control.suite import ball_in_cup, base
 
 from rllg_envs.envs.dm_control_bridge import DmControlEnv
@@ -23,6 +24,23 @@ class _Catch(ball_in_cup.BallInCup):
     def __init__(self, z_range):
         super().__init__()
         self._z_range = z_range
+        self._ids = None  # (target site, ball body, ball geom), resolved on first use
+
+    def get_reward(self, physics):
+        """The stock reward, ``Physics.in_target``, with the model indices resolved once.
+
+        dm_control's named indexing there cost about 95 µs a step, a third of the step.
+        """
+        if self._ids is None:
+            model = physics.model
+            self._ids = (model.name2id("target", "site"), model.name2id("ball", "body"),
+                         model.name2id("ball", "geom"))
+        target, ball, ball_geom = self._ids
+        data, model = physics.data, physics.model
+        # x and z (indices 0 and 2): the cup moves in the x-z plane.
+        distance = np.abs(data.site_xpos[target, ::2] - data.xpos[ball, ::2])
+        bound = model.site_size[target, ::2] - model.geom_size[ball_geom, 0]
+        return float(distance[0] < bound[0] and distance[1] < bound[1])
 
     def initialize_episode(self, physics):
         qpos = physics.named.data.qpos

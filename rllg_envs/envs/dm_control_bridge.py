@@ -5,8 +5,9 @@ fixed order (``rllg_envs.layouts``), their own start distributions and penalties
 randomness from Gymnasium's seeded generator.  Stepping the physics directly and reading
 the observation straight out of ``physics.data`` does all of that and skips the
 observation dicts, ``TimeStep`` objects and flattening of the generic path: with the
-guide off a step costs the same as dm_control's own (within a few per cent) or less
-(Safe Cartpole: 1.36x faster); see ``benchmarks/dm_control_speed.py``.
+guide off a step costs the same as dm_control's own (Point-Mass, within a few per cent)
+or less (Safe Cartpole 1.25x, Ball-in-Cup 1.47x faster, its reward resolving the model
+indices once); see ``benchmarks/dm_control_speed.py``.
 """
 
 from __future__ import annotations
