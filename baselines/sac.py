@@ -27,10 +27,10 @@ from torch.func import grad as _func_grad
 from rllg_envs.baselines import networks as nets
 
 
-#: Compiled agents of distinct configurations one process may create.  Every agent class
-#: shares one ``_update`` code object, and each task/agent/size combination is a separate
-#: entry in dynamo's cache for it; dynamo's default of 8 made the 9th run in a reused sweep
-#: worker fail (``FailOnRecompileLimitHit``, fullgraph).  Sweep workers are recycled well
+#: Compiled agents one process may create.  Every agent class shares one ``_update`` code
+#: object, and a new agent (other sizes, other loss hooks) can add an entry to dynamo's
+#: cache for it; with dynamo's default limit of 8, a sweep worker's 9th run failed
+#: (``FailOnRecompileLimitHit``, fullgraph).  Sweep workers are recycled well
 #: before this (:data:`rllg_envs.baselines.bench.RUNS_PER_WORKER`).
 AGENTS_PER_PROCESS = 64
 
