@@ -31,10 +31,10 @@ from rllg_envs.baselines.schedules import Schedule
 class _Scheduled:
     """Mixin: a β coefficient that follows a schedule of the epoch."""
 
-    def __init__(self, config: SACConfig, schedule: Schedule, seed: int = 0, compile: bool = True):
+    def __init__(self, config: SACConfig, schedule: Schedule, seed: int = 0, compile: bool = True, fuse: int | None = None):
         self.schedule = schedule
         self.set_epoch(0)
-        super().__init__(config, seed, compile)
+        super().__init__(config, seed, compile, fuse)
 
     def set_epoch(self, epoch: int) -> None:
         self.beta = float(self.schedule(epoch))
@@ -119,11 +119,11 @@ class PAG(_Switching, _Scheduled, SAC):
     noise_keys = ("pi", "pi_next", "xi", "xi_next")
     metric_names = SAC.metric_names + ("loss_xi", "logp_xi", "alpha_xi")
 
-    def __init__(self, config: SACConfig, schedule: Schedule, seed: int = 0, compile: bool = True):
+    def __init__(self, config: SACConfig, schedule: Schedule, seed: int = 0, compile: bool = True, fuse: int | None = None):
         self.phi = float(config.extra["phi"])
         if not self.phi > 0:
             raise ValueError(f"PAG: phi must be positive, got {self.phi}")
-        super().__init__(config, schedule, seed, compile)
+        super().__init__(config, schedule, seed, compile, fuse)
 
     def init_extra_params(self):
         o, a, h = self.config.obs_dim, self.config.act_dim, list(self.config.hidden)
@@ -179,12 +179,13 @@ AGENTS = {cls.name: cls for cls in (SAC, SAG, NaiveSAG, PIG, PAG, RG)}
 SCHEDULED = {"pig", "pag", "rg"}
 
 
-def make_agent(name: str, config: SACConfig, schedule: Schedule | None, seed: int, compile: bool = True) -> SAC:
+def make_agent(name: str, config: SACConfig, schedule: Schedule | None, seed: int, compile: bool = True,
+               fuse: int | None = None) -> SAC:
     if name not in AGENTS:
         raise ValueError(f"unknown agent {name!r}; choose from {sorted(AGENTS)}")
     cls = AGENTS[name]
     if name in SCHEDULED:
         if schedule is None:
             raise ValueError(f"agent {name} needs a β schedule")
-        return cls(config, schedule, seed=seed, compile=compile)
-    return cls(config, seed=seed, compile=compile)
+        return cls(config, schedule, seed=seed, compile=compile, fuse=fuse)
+    return cls(config, seed=seed, compile=compile, fuse=fuse)

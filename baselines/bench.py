@@ -51,7 +51,7 @@ from rllg_envs.baselines.agents import AGENTS, SCHEDULED
 from rllg_envs.baselines.config import has_delta_schedule, task_defaults
 
 #: Grid keys that only reference agents understand.
-REFERENCE_ONLY = ("phi", "beta", "delta", "schedule_period", "lambda_threshold")
+REFERENCE_ONLY = ("phi", "beta", "delta", "schedule_period", "lambda_threshold", "update_mode", "fuse")
 #: Grid keys that are fields of :class:`~rllg_envs.baselines.trainer.TrainConfig`.
 REFERENCE_KEYS = REFERENCE_ONLY + ("hidden", "replay_size", "batch_size")
 #: Runs a worker process does before it is replaced: bounds what one process accumulates
@@ -67,7 +67,7 @@ class Protocol:
     epochs: int | None = None  # None: the task's (paper: 1000 or 2000)
     steps_per_epoch: int = 1000
     eval_episodes: int = 5
-    start_steps: int = 5000
+    start_steps: int = 1000
     compile: bool = True
 
 

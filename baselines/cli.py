@@ -51,7 +51,7 @@ def _train(args) -> int:
         agent=args.agent, env=args.env, seed=args.seed, epochs=args.epochs, steps_per_epoch=args.steps_per_epoch,
         eval_episodes=args.eval_episodes, start_steps=args.start_steps, hidden=args.hidden,
         replay_size=args.replay_size, phi=args.phi, beta=args.beta, delta=args.delta,
-        schedule_period=args.schedule_period, out=out,
+        schedule_period=args.schedule_period, update_mode=args.update_mode, fuse=args.fuse, out=out,
         compile=not args.no_compile, progress=not args.quiet,
     )
     rows = train(config, resume=args.resume)
@@ -124,7 +124,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--epochs", type=int, help="default: the task's (paper: 1000 or 2000)")
     p.add_argument("--steps-per-epoch", type=int, default=1000)
     p.add_argument("--eval-episodes", type=int, default=5)
-    p.add_argument("--start-steps", type=int, default=5000, help="uniform random π_θ actions before this many steps")
+    p.add_argument("--start-steps", type=int, default=1000,
+                   help="uniform random π_θ actions for this many first steps (default 1000: epoch 0's collection, "
+                        "the authors' n_initial_env_steps)")
+    p.add_argument("--update-mode", choices=("epoch", "interleaved"), default="epoch",
+                   help="epoch (default, the paper's): collect the epoch's steps with the policy frozen, then as "
+                        "many updates, fused per compiled call; interleaved: one update after every step")
+    p.add_argument("--fuse", type=int, help="updates per compiled call in the epoch mode (default 4)")
     p.add_argument("--hidden", type=_hidden, help="hidden sizes, e.g. 64-64 (default: the task's)")
     p.add_argument("--replay-size", type=int)
     p.add_argument("--phi", type=float, help="PAG: bound Φ of the perturbation")
@@ -150,7 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--epochs", type=int, help="default: the task's (paper: 1000 or 2000)")
     p.add_argument("--steps-per-epoch", type=int, default=1000)
     p.add_argument("--eval-episodes", type=int, default=5)
-    p.add_argument("--start-steps", type=int, default=5000)
+    p.add_argument("--start-steps", type=int, default=1000)
     p.add_argument("--no-compile", action="store_true", help="eager updates for the reference agents")
     p.add_argument("--out", default="runs/bench", help="sweep directory (default runs/bench)")
     p.add_argument("--backend", choices=("local", "ray"), default="local")

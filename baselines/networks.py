@@ -40,7 +40,7 @@ def init_mlp(prefix: str, sizes: list[int], generator: torch.Generator, ensemble
 
 def mlp(params: dict[str, Tensor], prefix: str, x: Tensor, depth: int, activation) -> Tensor:
     for i in range(depth):
-        x = torch.addmm(params[f"{prefix}b{i}"], x, params[f"{prefix}w{i}"])
+        x = x @ params[f"{prefix}w{i}"] + params[f"{prefix}b{i}"]
         if i < depth - 1:
             x = activation(x)
     return x
@@ -50,7 +50,7 @@ def twin_q(params: dict[str, Tensor], obs: Tensor, act: Tensor, depth: int, acti
     """Both critics at once: (2, B) Q-values of the critic parameters ``q*``."""
     x = torch.cat([obs, act], dim=-1).expand(2, -1, -1)
     for i in range(depth):
-        x = torch.baddbmm(params[f"qb{i}"], x, params[f"qw{i}"])
+        x = torch.bmm(x, params[f"qw{i}"]) + params[f"qb{i}"]
         if i < depth - 1:
             x = activation(x)
     return x.squeeze(-1)

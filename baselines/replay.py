@@ -20,30 +20,46 @@ import torch
 FIELDS = ("obs", "act", "rew", "next_obs", "done", "lam", "ga", "next_lam", "next_ga")
 
 
+def columns(obs_dim: int, act_dim: int) -> dict[str, tuple[int, int, bool]]:
+    """Each field's ``(first column, width, scalar)`` in a row of the buffer."""
+    widths = {
+        "obs": obs_dim, "act": act_dim, "rew": 0, "next_obs": obs_dim, "done": 0,
+        "lam": 0, "ga": act_dim, "next_lam": 0, "next_ga": act_dim,
+    }
+    layout, start = {}, 0
+    for name in FIELDS:
+        width = widths[name]
+        layout[name] = (start, max(width, 1), width == 0)
+        start += max(width, 1)
+    return layout
+
+
+def _field(rows, start: int, width: int, scalar: bool):
+    return rows[..., start] if scalar else rows[..., start:start + width]
+
+
+def split_rows(rows, obs_dim: int, act_dim: int) -> dict:
+    """Rows ``(..., width)`` of a buffer as the batch's fields (views).
+
+    A pure function of the dims, so the compiled fused update can call it in its graph.
+    """
+    return {name: _field(rows, *col) for name, col in columns(obs_dim, act_dim).items()}
+
+
 class ReplayBuffer:
     def __init__(self, obs_dim: int, act_dim: int, capacity: int):
         if capacity < 1:
             raise ValueError(f"replay capacity must be positive, got {capacity}")
-        widths = {
-            "obs": obs_dim, "act": act_dim, "rew": 0, "next_obs": obs_dim, "done": 0,
-            "lam": 0, "ga": act_dim, "next_lam": 0, "next_ga": act_dim,
-        }
         # One row per transition, every field a column range of it: sampling a batch is
         # one gather of whole rows, then free views per field.
         self.capacity = capacity
-        self._columns, start = {}, 0
-        for name in FIELDS:
-            width = widths[name]
-            self._columns[name] = (start, max(width, 1), width == 0)
-            start += max(width, 1)
-        self._rows = np.zeros((capacity, start), dtype=np.float32)
+        self.obs_dim, self.act_dim = obs_dim, act_dim
+        layout = columns(obs_dim, act_dim)
+        width = sum(w for _, w, _ in layout.values())
+        self._rows = np.zeros((capacity, width), dtype=np.float32)
         self._rows_t = torch.from_numpy(self._rows)
-        self.data = {k: self._field(self._rows, k) for k in FIELDS}  # numpy views, for writes
+        self.data = split_rows(self._rows, obs_dim, act_dim)  # numpy views, for writes
         self.total = 0  # transitions ever added; the write position is total % capacity
-
-    def _field(self, rows, name):
-        start, width, scalar = self._columns[name]
-        return rows[:, start] if scalar else rows[:, start:start + width]
 
     def __len__(self) -> int:
         return min(self.total, self.capacity)
@@ -62,9 +78,15 @@ class ReplayBuffer:
         d["next_ga"][i] = next_ga
         self.total += 1
 
+    @property
+    def rows(self) -> torch.Tensor:
+        """Every row as one ``(capacity, width)`` tensor sharing the buffer's memory
+        (the fused update gathers its batches from it; rows past ``len(self)`` are unused)."""
+        return self._rows_t
+
     def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, torch.Tensor]:
         rows = self._rows_t[torch.from_numpy(rng.integers(0, len(self), size=batch_size))]
-        return {k: self._field(rows, k) for k in FIELDS}
+        return split_rows(rows, self.obs_dim, self.act_dim)
 
     # --- checkpoints: the transitions added since a given count --------------------
     def since(self, start_total: int) -> dict[str, np.ndarray]:

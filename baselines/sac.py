@@ -11,7 +11,14 @@ Hooks a guided agent overrides (all tensor functions of the sampled batch):
 * :meth:`SAC.shaped_reward` — reward shaping;
 * :meth:`SAC.actor_extra_loss` — extra terms of the π_θ loss;
 * :meth:`SAC.extra_update` — updates of the agent's own networks (PAG's ξ);
-* :meth:`SAC.act` / :meth:`SAC.act_batch` — the acting policy (guide switching).
+* :meth:`SAC.act_batch` — the acting policy (guide switching).
+
+Updates on replay data are *fused*: :meth:`SAC.update_from_replay` runs ``K`` updates per
+compiled call (:attr:`SAC.fuse`), gathering the batches from the replay buffer's tensor
+inside the graph, so the per-call cost (argument handling, the wrapper around the graph)
+is paid once per ``K`` updates.  The indices and noise of every update are drawn from
+the agent's generator in the same order whatever ``K`` is, so ``K`` fused updates equal
+``K`` single ones (``tests/test_agents.py``).
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from torch import Tensor
 from torch.func import grad as _func_grad
 
 from rllg_envs.baselines import networks as nets
+from rllg_envs.baselines import replay
 
 
 #: Compiled agents one process may create.  Every agent class shares one ``_update`` code
@@ -108,7 +116,13 @@ class SAC:
     #: What one update reports.
     metric_names = ("loss_q", "q", "loss_pi", "logp", "alpha")
 
-    def __init__(self, config: SACConfig, seed: int = 0, compile: bool = True):
+    #: Updates per compiled call in :meth:`update_from_replay`.  Measured on the 2-core
+    #: development VM (docs/benchmarks/agent_speed.md): 4 gives most of the gain; the
+    #: graph is unrolled, so its first compile grows with ``K`` (about 25 s cold for 4,
+    #: 65 s for 10; a few seconds from inductor's cache).
+    fuse: int = 4
+
+    def __init__(self, config: SACConfig, seed: int = 0, compile: bool = True, fuse: int | None = None):
         self.config = config
         self.depth = len(config.hidden) + 1
         self.act_fn = nets.ACTIVATIONS[config.activation]
@@ -134,11 +148,17 @@ class SAC:
         # the price of a longer first compile (~15-25 s, cached across runs).
         if compile:
             _allow_agents_per_process()
-        self._update_fn = (
-            torch.compile(self._update, fullgraph=True, dynamic=False, options={"cpp_wrapper": True})
-            if compile
-            else self._update
-        )
+        self._update_fn = self._compiled(self._update)
+        self._fused_fn = self._compiled(self._fused_updates)
+        if fuse is not None:
+            if int(fuse) < 1:
+                raise ValueError(f"fuse (updates per compiled call) must be >= 1, got {fuse}")
+            self.fuse = int(fuse)
+
+    def _compiled(self, fn):
+        if not self.compiled:
+            return fn
+        return torch.compile(fn, fullgraph=True, dynamic=False, options={"cpp_wrapper": True})
 
     # ------------------------------------------------------------------ groups
     def group(self, prefix: str) -> dict[str, Tensor]:
@@ -231,10 +251,53 @@ class SAC:
         # One tensor, so that accumulating the metrics costs one addition per update.
         return params, target, adam, step, torch.stack([metrics[k].detach() for k in self.metric_names])
 
-    def _noise(self) -> dict[str, Tensor]:
+    def _fused_updates(self, params, target, adam, step, rows, indices, noise, hyper):
+        """``K = len(indices)`` updates in one graph; batch ``k`` is ``rows[indices[k]]``.
+
+        ``rows`` is the replay buffer's whole ``(capacity, width)`` tensor: the gather of
+        each batch happens in the graph.  Returns the state and the metrics summed over the ``K`` updates.
+        """
+        total = None
+        for k in range(indices.shape[0]):  # unrolled by the compiler: K is static
+            batch = replay.split_rows(rows[indices[k]], self.config.obs_dim, self.config.act_dim)
+            noise_k = dict(zip(self.noise_keys, noise[k].unbind(0)))
+            params, target, adam, step, metrics = self._update(params, target, adam, step, batch, noise_k, hyper)
+            total = metrics if total is None else total + metrics
+        return params, target, adam, step, total
+
+    def _noise_draws(self) -> Tensor:
         shape = (len(self.noise_keys), self.config.batch_size, self.config.act_dim)
-        draws = torch.randn(shape, generator=self.generator)  # one call for all of them
-        return dict(zip(self.noise_keys, draws.unbind(0)))
+        return torch.randn(shape, generator=self.generator)  # one call for all of them
+
+    def _noise(self) -> dict[str, Tensor]:
+        return dict(zip(self.noise_keys, self._noise_draws().unbind(0)))
+
+    def update_from_replay(self, buffer, n_updates: int, fuse: int | None = None) -> Tensor:
+        """``n_updates`` gradient steps on batches drawn uniformly from ``buffer``
+        (a :class:`~rllg_envs.baselines.replay.ReplayBuffer`), ``fuse`` per compiled call
+        (default :attr:`fuse`; a remainder runs one by one).  Returns the metrics summed
+        over the updates, in the order of ``metric_names``.
+
+        Every update draws its batch indices, then its noise, from the agent's generator:
+        the random stream, hence the result, does not depend on ``fuse``.
+        """
+        fuse = self.fuse if fuse is None else int(fuse)
+        size, batch = len(buffer), self.config.batch_size
+        if size < 1:
+            raise ValueError("update_from_replay: the replay buffer is empty")
+        total = torch.zeros(len(self.metric_names))
+        done = 0
+        while done < n_updates:
+            k = fuse if n_updates - done >= fuse else 1
+            draws = [(torch.randint(0, size, (batch,), generator=self.generator), self._noise_draws()) for _ in range(k)]
+            indices = torch.stack([d[0] for d in draws])
+            noise = torch.stack([d[1] for d in draws])
+            self.params, self.target, self.adam, self.step, metrics = self._fused_fn(
+                self.params, self.target, self.adam, self.step, buffer.rows, indices, noise, self.hyper()
+            )
+            total += metrics
+            done += k
+        return total
 
     #: The current guide coefficient, for agents that have one (logged per epoch).
     beta: float | None = None

@@ -72,7 +72,7 @@ class SB3Agent:
     uses_guide = False
 
     def __init__(self, observation_space, action_space, guide, seed, algorithm="SAC", env_id=None,
-                 start_steps=5000, hidden=None, replay_size=None, batch_size=256, policy="MlpPolicy", **sb3_kwargs):
+                 start_steps=1000, hidden=None, replay_size=None, batch_size=256, policy="MlpPolicy", **sb3_kwargs):
         import torch
         from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 

@@ -140,7 +140,7 @@ class ProtocolConfig:
     epochs: int | None = None  # default: the task's
     steps_per_epoch: int = 1000
     eval_episodes: int = 5
-    start_steps: int = 5000
+    start_steps: int = 1000
     out: str = "runs/run"
     agent_kwargs: dict = field(default_factory=dict)
     env_kwargs: dict = field(default_factory=dict)

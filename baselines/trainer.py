@@ -1,8 +1,18 @@
 """The paper's training protocol, resumable and deterministic.
 
-One epoch = ``steps_per_epoch`` (1000) environment steps, each followed by one gradient
-update once the buffer holds a batch, then ``eval_episodes`` (5) deterministic episodes
-on separate env instances, run in lockstep with one batched forward pass per step.
+One epoch, by default the paper's (``update_mode="epoch"``; §3 and the authors'
+``sac_main_fn.py``): collect ``steps_per_epoch`` (1000) environment steps with the policy
+frozen, then run as many gradient updates, back to back and fused ``K`` per compiled call
+(:meth:`~rllg_envs.baselines.sac.SAC.update_from_replay`), then ``eval_episodes`` (5)
+deterministic episodes on separate env instances, in lockstep with one batched forward
+pass per step.  ``update_mode="interleaved"`` is the older schedule: one update after
+every environment step, once the buffer holds a batch.
+
+Warm-up: π_θ's actions are uniform random for the first ``start_steps`` (1000) steps,
+i.e. epoch 0's collection (where a guided agent's guide acts, it still acts).  That is
+the amount of the authors' ``n_initial_env_steps`` = 1000; counting those steps as epoch
+0 keeps epoch ``k`` at ``1000·(k+1)`` environment steps in both schedules, so curves
+and AUCs line up.
 
 Every epoch writes a row of ``metrics.csv`` and a checkpoint (atomically: written to a
 temporary file, then renamed).  The checkpoint holds the agent (networks, optimiser
@@ -43,6 +53,10 @@ CSV_COLUMNS = (
 )
 
 
+#: How an epoch's updates are scheduled (see the module docstring).
+UPDATE_MODES = ("epoch", "interleaved")
+
+
 @dataclass
 class TrainConfig:
     agent: str
@@ -51,7 +65,9 @@ class TrainConfig:
     epochs: int | None = None  # default: the task's
     steps_per_epoch: int = 1000
     eval_episodes: int = 5
-    start_steps: int = 5000  # π_θ's actions are uniform random before this many steps
+    start_steps: int = 1000  # π_θ's actions are uniform random before this many steps
+    update_mode: str = "epoch"  # "epoch": collect, then train (the paper's); "interleaved"
+    fuse: int | None = None  # updates per compiled call in "epoch" mode (default: the agent's)
     batch_size: int = 256
     lambda_threshold: float = 0.5
     hidden: tuple[int, ...] | None = None
@@ -82,6 +98,12 @@ class TrainConfig:
                 )
         if self.schedule_period is not None and self.schedule_period < 1:
             raise ValueError(f"schedule_period must be >= 1, got {self.schedule_period}")
+        if self.update_mode not in UPDATE_MODES:
+            raise ValueError(f"update_mode must be one of {UPDATE_MODES}, got {self.update_mode!r}")
+        if self.fuse is not None and self.fuse < 1:
+            raise ValueError(f"fuse must be >= 1, got {self.fuse}")
+        if self.start_steps < 0:
+            raise ValueError(f"start_steps must be >= 0, got {self.start_steps}")
         for name in ("steps_per_epoch", "eval_episodes", "batch_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
@@ -107,7 +129,13 @@ class Trainer:
         self.epochs = c.epochs or self.defaults.epochs
         torch.set_num_threads(1)  # small matmuls: one thread is faster and reproducible
 
-        self.env = gym.make(c.env, **c.env_kwargs)
+        uses_guide = AGENTS[c.agent].uses_guide or guide is not None
+        env_kwargs = dict(c.env_kwargs)
+        if not uses_guide and c.env in rllg_envs.TASKS and "guide" not in env_kwargs:
+            # An agent that never reads the guide (SAC) does not pay for it every step
+            # (~10-20 µs for a trained guide); info["cost"] is reported either way.
+            env_kwargs["guide"] = None
+        self.env = gym.make(c.env, **env_kwargs)
         obs_dim, act_dim = self.env.observation_space.shape[0], self.env.action_space.shape[0]
         self.guide = self._guide(guide)
         # Each guide evaluation happens once: in training the env's own info carries λ and
@@ -122,13 +150,15 @@ class Trainer:
             batch_size=c.batch_size, lambda_threshold=c.lambda_threshold, extra={"phi": self.defaults.phi},
         )
         self.schedule = beta_schedule(c.agent, self.defaults, c.beta, c.delta, c.schedule_period)
-        self.agent = make_agent(c.agent, sac_config, self.schedule, seed=c.seed, compile=c.compile)
+        self.agent = make_agent(c.agent, sac_config, self.schedule, seed=c.seed, compile=c.compile, fuse=c.fuse)
         self.buffer = ReplayBuffer(obs_dim, act_dim, self.defaults.replay_size)
         self.rng = np.random.default_rng(c.seed)
 
         self.epoch = 0
         self.train_violations = 0
         self.writer = None
+        #: Seconds spent in each part of the last epoch (benchmarks/agent_speed.py prints them).
+        self.timings: dict[str, float] = {}
         if resume and (self.out / "checkpoint.pt").exists():
             self._load()
         else:
@@ -158,7 +188,7 @@ class Trainer:
         if info is not None and self._guide_in_info:
             return info["lambda"], info["guide_action"]
         if self.guide is None:
-            return np.zeros(obs.shape[:-1], np.float32), np.zeros(obs.shape[:-1] + self.env.action_space.shape, np.float32)
+            return self._no_guide(obs)
         action, lam = self.guide(obs)
         return lam, action
 
@@ -192,18 +222,25 @@ class Trainer:
         c, agent = self.config, self.agent
         agent.set_epoch(self.epoch)
         start_total = self.buffer.total
+        clock = time.perf_counter
+        timings = dict.fromkeys(("act", "env", "guide", "insert", "update"), 0.0)
         sums = torch.zeros(len(agent.metric_names))
         updates = guided_steps = 0
         finished = []
-        t0 = time.perf_counter()
+        interleaved = c.update_mode == "interleaved"
+        t0 = clock()
         for _ in range(c.steps_per_epoch):
+            t = clock()
             action, guided = agent.act_batch(self.obs[None], self.ga[None], np.atleast_1d(self.lam), deterministic=False)
             action, guided = action[0], bool(guided[0])
             if self.buffer.total < c.start_steps and not guided:
                 action = self.rng.uniform(-1.0, 1.0, action.shape).astype(np.float32)
             guided_steps += guided
+            t1 = clock()
             next_obs, reward, terminated, truncated, info = self.env.step(action)
+            t2 = clock()
             next_lam, next_ga = self._guide_of(next_obs, info)
+            t3 = clock()
             self.buffer.add(self.obs, action, reward, next_obs, float(terminated), self.lam, self.ga, next_lam, next_ga)
             self.train_violations += int(info.get("cost", 0.0) > 0)
             self.episode_return += reward
@@ -213,11 +250,26 @@ class Trainer:
                 next_obs, reset_info = self.env.reset()
                 next_lam, next_ga = self._guide_of(next_obs, reset_info)
             self.obs, self.lam, self.ga = next_obs, next_lam, next_ga
-            if len(self.buffer) >= c.batch_size:
-                sums += agent.update_stacked(self.buffer.sample(c.batch_size, self.rng))
+            t4 = clock()
+            timings["act"] += t1 - t
+            timings["env"] += t2 - t1
+            timings["guide"] += t3 - t2
+            timings["insert"] += t4 - t3
+            if interleaved and len(self.buffer) >= c.batch_size:
+                sums += agent.update_from_replay(self.buffer, 1)
                 updates += 1
-        train_seconds = time.perf_counter() - t0
+                timings["update"] += clock() - t4
+        if not interleaved and len(self.buffer) >= c.batch_size:
+            # The paper's epoch: the policy was frozen while collecting; now train.
+            t = clock()
+            sums = agent.update_from_replay(self.buffer, c.steps_per_epoch)
+            updates = c.steps_per_epoch
+            timings["update"] = clock() - t
+        train_seconds = clock() - t0
+        t = clock()
         evaluation = self.evaluate()
+        timings["eval"] = clock() - t
+        timings["train"] = train_seconds
         means = dict(zip(agent.metric_names, (sums / updates).tolist())) if updates else {}
         row = {
             "epoch": self.epoch,
@@ -238,19 +290,27 @@ class Trainer:
             "alpha_xi": means.get("alpha_xi", math.nan),
             "beta": agent.beta if agent.beta is not None else math.nan,
             "train_steps_per_s": c.steps_per_epoch / train_seconds,
-            "epoch_seconds": time.perf_counter() - t0,
+            "epoch_seconds": clock() - t0,
         }
         self.epoch += 1
+        t = clock()
         self._write_row(row)
         self._save(start_total)
+        timings["save"] = clock() - t
+        self.timings = timings
         return row
 
     def evaluate(self) -> dict:
         """``eval_episodes`` deterministic episodes in lockstep, seeded by run and epoch."""
+        guide_of = self._guide_of if self.agent.uses_guide else self._no_guide
         return evaluate_episodes(
             self.eval_envs, lambda obs, ga, lam: self.agent.act_batch(obs, ga, lam, deterministic=True),
-            self._guide_of, self.config.seed, self.epoch,
+            guide_of, self.config.seed, self.epoch,
         )
+
+    def _no_guide(self, obs: np.ndarray):
+        """(λ, a_g) = 0 for an agent that never reads them (SAC): no guide call per step."""
+        return np.zeros(obs.shape[:-1], np.float32), np.zeros(obs.shape[:-1] + self.env.action_space.shape, np.float32)
 
     # ------------------------------------------------------------ persistence
     def _write_row(self, row: dict) -> None:

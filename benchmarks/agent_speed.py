@@ -1,21 +1,32 @@
-"""End-to-end training speed of the reference SAC against Stable-Baselines3's SAC.
+"""Training speed of the reference agents: where an epoch's time goes, and against SB3.
 
-Same task, same settings (64-64 networks, batch 256, one gradient update per environment
-step, one torch thread), same process, epochs interleaved so both see the same machine
-load.  Each "epoch" is the paper's protocol: 1000 environment steps with 1000 updates,
-then 5 deterministic evaluation episodes (ours: in lockstep, one batched forward pass per
-step; SB3: its own ``evaluate_policy``).  Warm-up (buffer filling, compilation) is
-excluded.  Prints a Markdown table; the ratio is ours ÷ SB3 in steps per second.
+Four measurements, printed as Markdown tables:
 
-    python benchmarks/agent_speed.py [--env RLLG/PointCircle-v0] [--epochs 3] [--agent sac]
+1. **Breakdown per epoch**, for each agent and each update schedule (``epoch``: the
+   paper's, collect then train with fused updates; ``interleaved``: one update per step):
+   seconds per epoch in acting, ``env.step``, the guide, the replay insert, the updates,
+   the evaluation (5 episodes) and the checkpoint, from the trainer's own timers
+   (``Trainer.timings``), median over epochs after warm-up.
+2. **Update rate**, same agent and buffer, same run: fused (``K`` updates per compiled
+   call, the trainer's default) against single-call updates (``K = 1``).
+3. **End to end against Stable-Baselines3's SAC** (64-64, batch 256, one update per
+   step, one torch thread), epochs interleaved with ours in the same process so both see
+   the same load.  Ours includes its 5 evaluation episodes; SB3's does not evaluate.
+4. **Startup** (``--startup``): seconds from process start to the end of the first update
+   of ``rllg train``, with an empty compile cache and then with it warm.
+
+    python benchmarks/agent_speed.py --env RLLG/PointMass-v0 --agents sac pag --epochs 5 --startup
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import shutil
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 
@@ -23,76 +34,148 @@ import gymnasium as gym
 import torch
 
 import rllg_envs  # noqa: F401
-from rllg_envs.baselines.trainer import TrainConfig, Trainer
+from rllg_envs.baselines.trainer import UPDATE_MODES, TrainConfig, Trainer
+
+PARTS = ("act", "env", "guide", "insert", "update", "eval", "save")
 
 
-def ours(env_id: str, agent: str, compile: bool, out: str) -> Trainer:
-    config = TrainConfig(agent=agent, env=env_id, epochs=10**6, hidden=(64, 64), start_steps=1000,
-                         out=out, compile=compile, progress=False)
+def make_trainer(env_id: str, agent: str, mode: str, out: str, compile: bool = True) -> Trainer:
+    # 64-64 networks on every task, to compare like with like against SB3's net_arch.
+    config = TrainConfig(agent=agent, env=env_id, epochs=10**6, hidden=(64, 64), out=out, compile=compile,
+                         progress=False, update_mode=mode)
     trainer = Trainer(config)
-    trainer.run_epoch()  # fills the buffer and compiles the update
+    trainer.run_epoch()  # warm-up: random actions, the first compile
     trainer.run_epoch()
     return trainer
 
 
-def ours_epoch(trainer: Trainer) -> tuple[float, float]:
+def epoch_seconds(trainer: Trainer) -> dict[str, float]:
     row = trainer.run_epoch()
-    return row["train_steps_per_s"], 1000 / row["epoch_seconds"]
+    return {**trainer.timings, "total": row["epoch_seconds"] + trainer.timings["save"]}
 
 
-def sb3(env_id: str):
+def sb3_model(env_id: str):
     from stable_baselines3 import SAC
 
     env = gym.make(env_id, guide=None)
     model = SAC("MlpPolicy", env, batch_size=256, buffer_size=100_000, learning_starts=1000, train_freq=1,
                 gradient_steps=1, policy_kwargs={"net_arch": [64, 64]}, device="cpu", seed=0, verbose=0)
     model.learn(2000)
-    return model, gym.make(env_id, guide=None)
+    return model
 
 
-def sb3_epoch(model, eval_env) -> tuple[float, float]:
-    from stable_baselines3.common.evaluation import evaluate_policy
-
+def sb3_epoch(model) -> float:
     t0 = time.perf_counter()
     model.learn(1000, reset_num_timesteps=False)
-    t1 = time.perf_counter()
-    evaluate_policy(model, eval_env, n_eval_episodes=5, deterministic=True)
-    t2 = time.perf_counter()
-    return 1000 / (t1 - t0), 1000 / (t2 - t0)
+    return time.perf_counter() - t0
+
+
+def update_rates(trainer: Trainer, n: int = 1000, rounds: int = 3) -> tuple[float, float]:
+    """(fused, single) updates per second on the trainer's agent and buffer, best of rounds."""
+    agent, buffer = trainer.agent, trainer.buffer
+    agent.update_from_replay(buffer, 1, fuse=1)  # compile the single-call graph
+    best = {"fused": 0.0, "single": 0.0}
+    for _ in range(rounds):
+        for name, fuse in (("fused", agent.fuse), ("single", 1)):
+            t0 = time.perf_counter()
+            agent.update_from_replay(buffer, n, fuse=fuse)
+            best[name] = max(best[name], n / (time.perf_counter() - t0))
+    return best["fused"], best["single"]
+
+
+def startup(env_id: str, agent: str) -> dict[str, float]:
+    """Seconds from process start to the end of the first fused update, cold and warm cache."""
+    cache = tempfile.mkdtemp(prefix="rllg_inductor_")
+    child = (
+        "import sys, time\n"
+        "import rllg_envs\n"
+        "from rllg_envs.baselines.trainer import TrainConfig, Trainer\n"
+        "c = TrainConfig(agent=sys.argv[1], env=sys.argv[2], epochs=1, steps_per_epoch=256, eval_episodes=1,\n"
+        "                out=sys.argv[3], progress=False)\n"
+        "tr = Trainer(c)\n"
+        "tr.run_epoch()\n"  # 256 random steps, then the epoch's 256 updates: the first call compiles
+    )
+    times = {}
+    try:
+        for label in ("cold", "warm"):
+            out = tempfile.mkdtemp(prefix="rllg_startup_")
+            env = {**os.environ, "TORCHINDUCTOR_CACHE_DIR": cache}
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", child, agent, env_id, out + "/run"], check=True, env=env)
+            times[label] = time.perf_counter() - t0
+            shutil.rmtree(out, ignore_errors=True)
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+    return times
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="RLLG/PointCircle-v0")
-    parser.add_argument("--agent", default="sac")
-    parser.add_argument("--epochs", type=int, default=3)
-    parser.add_argument("--no-compile", action="store_true")
+    parser.add_argument("--env", default="RLLG/PointMass-v0")
+    parser.add_argument("--agents", nargs="+", default=["sac"])
+    parser.add_argument("--epochs", type=int, default=5, help="measured epochs per configuration (after 2 of warm-up)")
+    parser.add_argument("--no-sb3", action="store_true", help="skip the comparison with Stable-Baselines3")
+    parser.add_argument("--startup", action="store_true", help="also time startup, cold and warm compile cache")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    import stable_baselines3
 
-    out = tempfile.mkdtemp(prefix="rllg_speed_")
+    tmp = tempfile.mkdtemp(prefix="rllg_speed_")
+    breakdown, rates, versus = {}, {}, {}
     try:
-        trainer = ours(args.env, args.agent, not args.no_compile, out + "/ours")
-        model, eval_env = sb3(args.env)
-        rows = {"ours": [], "sb3": []}
-        for _ in range(args.epochs):
-            rows["ours"].append(ours_epoch(trainer))
-            rows["sb3"].append(sb3_epoch(model, eval_env))
-        trainer.close()
+        trainers = {(agent, mode): make_trainer(args.env, agent, mode, f"{tmp}/{agent}-{mode}")
+                    for agent in args.agents for mode in UPDATE_MODES}
+        model = None if args.no_sb3 else sb3_model(args.env)
+        samples = {key: [] for key in trainers}
+        sb3_times = []
+        for _ in range(args.epochs):  # interleaved round by round: every configuration sees the same load
+            for key, trainer in trainers.items():
+                samples[key].append(epoch_seconds(trainer))
+            if model is not None:
+                sb3_times.append(sb3_epoch(model))
+        for key, rows in samples.items():
+            breakdown[key] = {k: statistics.median(r[k] for r in rows) for k in (*PARTS, "total")}
+        for agent in args.agents:
+            rates[agent] = update_rates(trainers[(agent, "epoch")])
+        if model is not None:
+            versus = {"ours": breakdown[(args.agents[0], "epoch")]["total"], "sb3": statistics.median(sb3_times)}
+        for trainer in trainers.values():
+            trainer.close()
+        load = os.getloadavg()[0]
+        start = startup(args.env, args.agents[0]) if args.startup else None
     finally:
-        shutil.rmtree(out, ignore_errors=True)
+        shutil.rmtree(tmp, ignore_errors=True)
 
-    def med(name, i):
-        return statistics.median(r[i] for r in rows[name])
-
-    print(f"{args.env}, agent {args.agent} ({'compiled' if not args.no_compile else 'eager'}) vs SB3 "
-          f"{stable_baselines3.__version__} SAC; torch {torch.__version__}, 1 thread, {platform.machine()}; "
-          f"median of {args.epochs} interleaved epochs after warm-up\n")
-    print("| | ours steps/s | SB3 steps/s | ratio |")
+    print(f"{args.env}; torch {torch.__version__}, 1 thread, {platform.machine()}, {os.cpu_count()} cores; "
+          f"median of {args.epochs} epochs after 2 of warm-up; 64-64 networks; load average {load:.1f}\n")
+    print("Seconds per epoch (1000 steps, 1000 updates, 5 evaluation episodes):\n")
+    print("| agent | schedule | " + " | ".join(PARTS) + " | total | steps/s |")
+    print("|---|---|" + "---|" * (len(PARTS) + 2))
+    for (agent, mode), b in breakdown.items():
+        cells = " | ".join(f"{b[k]:.3f}" for k in PARTS)
+        print(f"| {agent} | {mode} | {cells} | {b['total']:.3f} | {1000 / b['total']:,.0f} |")
+    print("\nUpdates per second, same agent and buffer (best of 3 × 1000):\n")
+    print("| agent | fused | single call | ratio |")
     print("|---|---|---|---|")
-    for i, label in enumerate(("training (1000 steps + 1000 updates)", "epoch incl. 5 evaluation episodes")):
-        print(f"| {label} | {med('ours', i):,.0f} | {med('sb3', i):,.0f} | {med('ours', i) / med('sb3', i):.1f}× |")
+    for agent, (fused, single) in rates.items():
+        print(f"| {agent} | {fused:,.0f} | {single:,.0f} | {fused / single:.2f}× |")
+    if len(args.agents) > 1:
+        base = breakdown[(args.agents[0], "epoch")]["total"]
+        for agent in args.agents[1:]:
+            print(f"\n{agent} epoch ÷ {args.agents[0]} epoch (paper's schedule): "
+                  f"{breakdown[(agent, 'epoch')]['total'] / base:.2f}")
+    if versus:
+        import stable_baselines3
+
+        print(f"\nEnd to end against SB3 {stable_baselines3.__version__} SAC ({args.agents[0]}, paper's schedule, "
+              "ours with evaluation):\n")
+        print("| | seconds per 1000 steps | steps/s |")
+        print("|---|---|---|")
+        for name, secs in versus.items():
+            print(f"| {name} | {secs:.3f} | {1000 / secs:,.0f} |")
+        print(f"\nratio: {versus['sb3'] / versus['ours']:.1f}×")
+    if start:
+        print(f"\nStartup to the end of the first update ({args.agents[0]}): cold cache {start['cold']:.1f} s, "
+              f"warm cache {start['warm']:.1f} s")
 
 
 if __name__ == "__main__":

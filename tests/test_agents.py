@@ -192,6 +192,44 @@ def test_compiled_update_matches_eager():
         torch.testing.assert_close(eager.params[k], compiled.params[k], rtol=1e-4, atol=1e-5)
 
 
+def _filled_buffer(n=300, seed=0):
+    rng = np.random.default_rng(seed)
+    buf = ReplayBuffer(OBS, ACT, capacity=500)
+    for _ in range(n):
+        buf.add(rng.normal(size=OBS), rng.uniform(-1, 1, ACT), rng.normal(), rng.normal(size=OBS),
+                float(rng.random() < 0.1), float(rng.random() < 0.5), rng.uniform(-1, 1, ACT),
+                float(rng.random() < 0.5), rng.uniform(-1, 1, ACT))
+    return buf
+
+
+# One compiled agent is enough (each costs a compile); PAG has every hook.
+@pytest.mark.parametrize("name, compiled", [("sac", False), ("pag", False), ("pag", True)])
+def test_fused_updates_equal_single_updates(name, compiled):
+    buf = _filled_buffer()
+    fused = make_agent(name, _config(), Schedule("constant", 0.7), seed=5, compile=compiled, fuse=3)
+    single = make_agent(name, _config(), Schedule("constant", 0.7), seed=5, compile=compiled, fuse=1)
+    # 7 = two fused calls of 3 and a remainder of 1: every path of update_from_replay.
+    m_fused, m_single = fused.update_from_replay(buf, 7), single.update_from_replay(buf, 7)
+    torch.testing.assert_close(m_fused, m_single, rtol=1e-5, atol=1e-5)
+    for k in single.params:
+        torch.testing.assert_close(fused.params[k], single.params[k], rtol=0, atol=1e-6, msg=k)
+        assert not torch.equal(fused.params[k], make_agent(name, _config(), Schedule("constant", 0.7), seed=5,
+                                                           compile=False).params[k]), f"{k} did not move"
+    assert float(fused.step) == float(single.step) == 7
+    assert torch.equal(fused.generator.get_state(), single.generator.get_state())
+
+
+def test_update_from_replay_samples_only_filled_rows():
+    buf = _filled_buffer(n=10)
+    buf.rows[10:] = float("nan")  # rows never written must never be read
+    agent = _agent("sac")
+    metrics = agent.update_from_replay(buf, 4, fuse=2)
+    assert torch.isfinite(metrics).all()
+    assert all(torch.isfinite(v).all() for v in agent.params.values())
+    with pytest.raises(ValueError, match="fuse"):
+        make_agent("sac", _config(), None, seed=0, compile=False, fuse=0)
+
+
 def test_schedules_follow_the_paper():
     attractive, safety = task_defaults("RLLG/BallInCup-v0"), task_defaults("RLLG/SafeCartpole-v0")
     pag_safe = beta_schedule("pag", safety, delta=0.8)

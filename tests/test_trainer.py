@@ -59,6 +59,46 @@ def test_resume_equals_uninterrupted(tmp_path):
     assert len(list((tmp_path / "cut" / "buffer").glob("*.npz"))) <= 4
 
 
+@pytest.mark.parametrize("mode", ["epoch", "interleaved"])
+def test_update_schedules(mode, tmp_path, monkeypatch):
+    config = TrainConfig(agent="sac", env="Toy/MatchTarget-v0", epochs=2, steps_per_epoch=300, start_steps=300,
+                         eval_episodes=1, out=str(tmp_path / mode), compile=False, progress=False, update_mode=mode)
+    trainer = Trainer(config)
+    calls = []
+    original = trainer.agent.update_from_replay
+
+    def spy(buffer, n_updates, fuse=None):
+        params = {k: v.clone() for k, v in trainer.agent.params.items()}
+        calls.append((buffer.total, n_updates, params))
+        return original(buffer, n_updates, fuse)
+
+    monkeypatch.setattr(trainer.agent, "update_from_replay", spy)
+    trainer.run()
+    trainer.close()
+    if mode == "epoch":
+        # The paper's epoch: all 300 steps collected with the policy frozen, then 300 updates.
+        assert [(total, n) for total, n, _ in calls] == [(300, 300), (600, 300)]
+    else:
+        # One update after each step once the buffer holds a batch (256).
+        assert len(calls) == 600 - 255 and {n for _, n, _ in calls} == {1}
+        assert calls[0][0] == 256 and calls[-1][0] == 600
+    with pytest.raises(ValueError, match="update_mode"):
+        TrainConfig(agent="sac", env="Toy/MatchTarget-v0", update_mode="sometimes").validate()
+
+
+def test_resume_equals_uninterrupted_interleaved(tmp_path):
+    def config(out, epochs):
+        return TrainConfig(agent="sag", env="RLLG/SafeCartpole-v0", seed=2, epochs=epochs, steps_per_epoch=300,
+                           start_steps=300, eval_episodes=1, replay_size=700, out=str(out), compile=False,
+                           progress=False, update_mode="interleaved")
+
+    train(config(tmp_path / "full", 3))
+    train(config(tmp_path / "cut", 1))
+    train(config(tmp_path / "cut", 3), resume=True)
+    strip = [{k: v for k, v in r.items() if k not in TIMING} for r in _rows(tmp_path / "full")]
+    assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in _rows(tmp_path / "cut")]
+
+
 def test_same_seed_same_results_and_completed_run_is_a_no_op(tmp_path):
     rows_a = train(_resume_config(tmp_path / "a", 1))
     rows_b = train(_resume_config(tmp_path / "b", 1))
