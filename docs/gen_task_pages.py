@@ -155,6 +155,31 @@ QUALITY_LABELS = {
 }
 
 
+# --- Markdown tables -----------------------------------------------------------------------
+_CODE_SPAN = re.compile(r"(`+).+?\1")
+_UNESCAPED_PIPE = re.compile(r"(?<!\\)\|")
+
+
+def md_cell(value) -> str:
+    """``value`` as the text of one table cell: ``|`` escaped as ``\\|`` (outside code spans,
+    where the site's renderer, Python-Markdown, already keeps them), newlines joined.
+
+    An unescaped ``|`` (``|x| >= 0.2``) would end the cell there and cut the row short.
+    """
+    text = str(value).replace("\n", " ")
+    out, pos = [], 0
+    for code in _CODE_SPAN.finditer(text):
+        out += [_UNESCAPED_PIPE.sub(r"\\|", text[pos : code.start()]), code.group(0)]
+        pos = code.end()
+    out.append(_UNESCAPED_PIPE.sub(r"\\|", text[pos:]))
+    return "".join(out)
+
+
+def md_row(*cells) -> str:
+    """One table row of escaped cells."""
+    return "| " + " | ".join(md_cell(c) for c in cells) + " |"
+
+
 # --- docstring to Markdown -----------------------------------------------------------------
 def rst_to_markdown(text: str) -> str:
     """The env docstrings' reST-isms as Markdown: roles, double backticks, ``::`` blocks."""
@@ -227,14 +252,14 @@ def spaces_table(task: str, env) -> str:
     lines = [
         "| space | type | shape | dtype | low | high |",
         "|---|---|---|---|---|---|",
-        f"| action | `Box` | {act.shape} | {act.dtype} | {_bound(act.low.min())} | {_bound(act.high.max())} |",
-        f"| observation | `Box` | {obs.shape} | {obs.dtype} | see below | see below |",
+        md_row("action", "`Box`", act.shape, act.dtype, _bound(act.low.min()), _bound(act.high.max())),
+        md_row("observation", "`Box`", obs.shape, obs.dtype, "see below", "see below"),
         "",
         "| idx | layout name (`rllg_envs.layouts`) | low | high |",
         "|---|---|---|---|",
     ]
     for i, name in enumerate(layout_names(task, obs.shape[0])):
-        lines.append(f"| {i} | {name} | {_bound(obs.low[i])} | {_bound(obs.high[i])} |")
+        lines.append(md_row(i, name, _bound(obs.low[i]), _bound(obs.high[i])))
     return "\n".join(lines)
 
 
@@ -250,7 +275,7 @@ def facts_table(task: str, env, spec) -> str:
         ("guide", f"{guide_kind}: {guides['default']}"),
         ("λ function", f"`{spec.confidence.replace(':', '.')}`"),
     ]
-    return "\n".join(["| | |", "|---|---|", *[f"| {k} | {v} |" for k, v in rows]])
+    return "\n".join(["| | |", "|---|---|", *[md_row(k, v) for k, v in rows]])
 
 
 def manifest_quality(task: str) -> dict | None:
@@ -278,14 +303,14 @@ def quality_section(task: str, spec) -> str:
             "",
             "| measure | value |",
             "|---|---|",
-            f"| episode return | {q['mean']} ± {q['std']} (min {q['min']}, max {q['max']}) |",
+            md_row("episode return", f"{q['mean']} ± {q['std']} (min {q['min']}, max {q['max']})"),
         ]
         for key, value in q.items():
             if key in ("episodes", "seeds", "mean", "std", "min", "max"):
                 continue
             label = QUALITY_LABELS.get(key, key)
             shown = f"{value} / {q['episodes']}" if isinstance(value, int) and "median" not in key else value
-            lines.append(f"| {label} | {shown} |")
+            lines.append(md_row(label, shown))
     else:
         lines += [
             "A scripted guide (`rllg_envs.guides.scripted`): exact, with no trained part.  Its "
@@ -330,7 +355,7 @@ def reference_section(task: str) -> str:
                 note = s.get("sac_note", "not measured")
         eps = f"{shown['episodes']} ({shown['seeds']})" if shown else "—"
         viol = shown["violations"] if shown else "—"
-        rows.append(f"| {label} | {_score_cell(x)} | {eps} | {viol} | {note} |")
+        rows.append(md_row(label, _score_cell(x), eps, viol, note))
     if rllg_envs.task_spec(task).safety and s["random"] and s["random"]["violations"] == 0:
         rows += ["", "Uniform random actions did not violate in these episodes either: violations come "
                  "from directed behaviour, which a learning agent develops (see the description), so the "

@@ -11,7 +11,17 @@
     action = guide.action(obs) if guide.confidence(obs) >= 0.5 else env.action_space.sample()
 """
 
-from rllg_envs.guide import (
+from pathlib import Path as _Path
+
+# Installed, guides/ and baselines/ live inside this package (pyproject.toml's package-dir:
+# rllg_envs.guides, rllg_envs.baselines).  Imported from a clone's root instead (``python
+# -c``, ``python -m pytest``: the current directory comes first on sys.path), this source
+# folder shadows the installed package; the same mapping, made here, keeps both names.
+_ROOT = _Path(__file__).resolve().parent.parent
+if (_ROOT / "pyproject.toml").is_file() and (_ROOT / "guides" / "__init__.py").is_file():
+    __path__.append(str(_ROOT))  # rllg_envs.guides -> guides/, rllg_envs.baselines -> baselines/
+
+from rllg_envs.guide import (  # noqa: E402
     CompositeGuide,
     FunctionGuide,
     Guide,
@@ -21,8 +31,8 @@ from rllg_envs.guide import (
     degrade,
     make_guide,
 )
-from rllg_envs.registration import TASKS, UnknownTaskError, register_all, task_spec
-from rllg_envs.scores import normalize_score, reference_scores
+from rllg_envs.registration import TASKS, UnknownTaskError, register_all, task_spec  # noqa: E402
+from rllg_envs.scores import normalize_score, reference_scores  # noqa: E402
 
 __version__ = "0.1.0"
 

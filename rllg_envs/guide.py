@@ -7,8 +7,9 @@ given as two pure functions of the observation:
 * ``confidence(obs)``: λ(s) ∈ [0, 1], how much the guide is trusted in s.
 
 Both accept one observation ``(obs_dim,)`` or a batch ``(N, obs_dim)`` and return float32
-arrays of shape ``(act_dim,)`` / ``(N, act_dim)`` and ``()`` / ``(N,)``.  Agents call them
-on replay batches, so they must not depend on hidden state.
+arrays of shape ``(act_dim,)`` / ``(N, act_dim)`` and ``()`` / ``(N,)``; a wrong shape or
+a NaN / inf in the observation raises ``ValueError``.  Agents call them on replay
+batches, so they must not depend on hidden state.
 
 To write a guide, subclass :class:`Guide` and implement ``_action`` and ``_confidence`` on
 2-D float32 batches (input checking is done here, once), or wrap two functions with
@@ -25,6 +26,8 @@ from __future__ import annotations
 from typing import Callable, Sequence
 
 import numpy as np
+
+from rllg_envs._errors import PlainKeyError, did_you_mean
 
 __all__ = [
     "Guide",
@@ -44,8 +47,8 @@ class GuideUnavailableError(LookupError):
     """A task's guide is known but is not shipped with this version of the package."""
 
 
-class UnknownGuideError(KeyError):
-    """The task has no guide of this name."""
+class UnknownGuideError(PlainKeyError):
+    """The task has no guide of this name (a ``KeyError``; ``str()`` is the plain message)."""
 
 
 class Guide:
@@ -90,16 +93,38 @@ class Guide:
     def _as_batch(self, obs, method: str) -> tuple[np.ndarray, bool]:
         arr = np.asarray(obs, dtype=np.float32)
         if arr.ndim == 1 and arr.shape[0] == self.obs_dim:
-            return arr[None], True
-        if arr.ndim == 2 and arr.shape[1] == self.obs_dim:
-            return arr, False
+            batch, single = arr[None], True
+        elif arr.ndim == 2 and arr.shape[1] == self.obs_dim:
+            batch, single = arr, False
+        else:
+            raise ValueError(
+                f"{self.name}.{method}: expected an observation of shape ({self.obs_dim},) "
+                f"or a batch (N, {self.obs_dim}), got shape {arr.shape}"
+            )
+        if not np.isfinite(batch).all():  # fast path: one pass, no allocation beyond the mask
+            self._raise_not_finite(batch, single, method)
+        return batch, single
+
+    def _raise_not_finite(self, batch: np.ndarray, single: bool, method: str) -> None:
+        bad = ~np.isfinite(batch)
+        cols = _short_list(np.flatnonzero(bad.any(axis=0)))
+        if single:
+            where = f"columns {cols}"
+        else:
+            rows = np.flatnonzero(bad.any(axis=1))
+            where = f"{len(rows)} of {len(batch)} rows {_short_list(rows)}, columns {cols}"
         raise ValueError(
-            f"{self.name}.{method}: expected an observation of shape ({self.obs_dim},) "
-            f"or a batch (N, {self.obs_dim}), got shape {arr.shape}"
+            f"{self.name}.{method}: the observation must be finite (no NaN or inf as float32); "
+            f"not finite at {where}"
         )
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r}, obs_dim={self.obs_dim}, action_dim={self.action_dim})"
+
+
+def _short_list(indices: np.ndarray, limit: int = 10) -> str:
+    shown = ", ".join(str(int(i)) for i in indices[:limit])
+    return f"[{shown}{', ...' if len(indices) > limit else ''}]"
 
 
 class FunctionGuide(Guide):
@@ -193,15 +218,19 @@ def make_guide(task, name: str = "default", quality: dict | None = None) -> Guid
 
     spec = task_spec(_resolve(task))
     if name not in spec.guides:
-        raise UnknownGuideError(f"make_guide: task {spec.id} has no guide {name!r}; available: {sorted(spec.guides)}")
+        raise UnknownGuideError(
+            f"make_guide: task {spec.id} has no guide {name!r};{did_you_mean(name, spec.guides)} "
+            f"available: {sorted(spec.guides)}"
+        )
     guide = spec.guides[name].build(spec.id)
     if not quality:
         return guide
     from rllg_envs.confidence import MARGINS
 
-    unknown = set(quality) - set(QUALITY_KNOBS)
+    unknown = sorted(map(str, set(quality) - set(QUALITY_KNOBS)))
     if unknown:
-        raise TypeError(f"make_guide: unknown guide-quality knobs {sorted(unknown)}; use {list(QUALITY_KNOBS)}")
+        hints = "".join(did_you_mean(k, QUALITY_KNOBS) for k in unknown)
+        raise TypeError(f"make_guide: unknown guide-quality knobs {unknown};{hints} use {list(QUALITY_KNOBS)}")
     return degrade(guide, margin=MARGINS[task_confidence(spec.id)], **quality)
 
 

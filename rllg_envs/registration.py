@@ -14,13 +14,14 @@ from typing import Mapping
 
 import gymnasium as gym
 
+from rllg_envs._errors import PlainKeyError, did_you_mean
 from rllg_envs.guide import Guide, GuideUnavailableError
 
 NAMESPACE = "RLLG"
 
 
-class UnknownTaskError(KeyError):
-    """No RLLG task has this id."""
+class UnknownTaskError(PlainKeyError):
+    """No RLLG task has this id (a ``KeyError``; ``str()`` is the plain message)."""
 
 
 @dataclass(frozen=True)
@@ -142,7 +143,9 @@ def task_spec(task_id: str) -> TaskSpec:
     try:
         return TASKS[key]
     except KeyError:
-        raise UnknownTaskError(f"unknown RLLG task {task_id!r}; known tasks: {sorted(TASKS)}") from None
+        raise UnknownTaskError(
+            f"unknown RLLG task {task_id!r};{did_you_mean(key, TASKS)} known tasks: {sorted(TASKS)}"
+        ) from None
 
 
 def task_confidence(task_id: str):

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
+from rllg_envs._errors import did_you_mean
 from rllg_envs.guide import GuideUnavailableError, make_guide
 
 POLICIES = ("random", "switched", "guide")
@@ -42,7 +43,7 @@ class RolloutStats:
 
 def run_policy(task: str, policy: str, episodes: int, seed: int) -> RolloutStats:
     if policy not in POLICIES:
-        raise ValueError(f"unknown policy {policy!r}; choose from {POLICIES}")
+        raise ValueError(f"unknown policy {policy!r};{did_you_mean(policy, POLICIES)} choose from {POLICIES}")
     # The random policy keeps the task's default guide too: it reports λ for the share.
     env = gym.make(task) if policy == "random" else gym.make(task, guide=make_guide(task))
     rng = np.random.default_rng(seed)

@@ -19,6 +19,8 @@ import json
 from functools import lru_cache
 from pathlib import Path
 
+from rllg_envs._errors import PlainKeyError, did_you_mean
+
 REFERENCE_SCORES = Path(__file__).resolve().parent / "reference_scores.json"
 
 __all__ = ["reference_scores", "normalize_score"]
@@ -38,7 +40,9 @@ def reference_scores(task_id: str | None = None) -> dict:
         return json.loads(json.dumps(data))
     key = task_id.split(":", 1)[1] if task_id.startswith("rllg_envs:") else task_id
     if key not in data:
-        raise KeyError(f"no reference scores for {task_id!r}; known: {sorted(data)}")
+        from rllg_envs.registration import UnknownTaskError
+
+        raise UnknownTaskError(f"no reference scores for {task_id!r};{did_you_mean(key, data)} known: {sorted(data)}")
     return json.loads(json.dumps(data[key]))
 
 
@@ -53,7 +57,7 @@ def normalize_score(task_id: str, ret, low: str = "random", high: str = "sac"):
     ends = []
     for which in (low, high):
         if which not in POLICIES:
-            raise KeyError(f"{task_id}: unknown reference {which!r}; use one of {POLICIES}")
+            raise PlainKeyError(f"{task_id}: unknown reference {which!r};{did_you_mean(which, POLICIES)} use one of {POLICIES}")
         if scores[which] is None:
             raise ValueError(f"{task_id}: no {which!r} reference score: {scores.get(which + '_note', 'not measured')}")
         ends.append(scores[which]["mean"])

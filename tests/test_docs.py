@@ -239,6 +239,71 @@ def test_every_task_page_has_its_picture():
         assert len(data) < 200_000, f"{png}: {len(data)} bytes, keep it under 200 KB"
 
 
+_CODE_SPAN = re.compile(r"(`+).+?\1")
+_UNESCAPED_PIPE = re.compile(r"(?<!\\)\|")
+
+
+def table_cells(row: str) -> int:
+    """Cells of a Markdown table row as the site's renderer splits it (Python-Markdown's
+    ``tables``): on unescaped pipes outside code spans, leading and trailing pipe optional."""
+    text = _CODE_SPAN.sub("code", row.strip())
+    cells = len(_UNESCAPED_PIPE.findall(text)) + 1
+    cells -= text.startswith("|")
+    cells -= bool(re.search(r"(?<!\\)\|$", text))
+    return cells
+
+
+def tables_of(path: Path) -> list[tuple[int, list[str]]]:
+    """(first line number, rows) of every pipe table outside fenced code blocks."""
+    tables, current, start, fenced = [], [], 0, False
+    for number, line in enumerate(path.read_text().split("\n") + [""], start=1):
+        if line.startswith("```"):
+            fenced = not fenced
+        if not fenced and line.lstrip().startswith("|"):
+            if not current:
+                start = number
+            current.append(line)
+            continue
+        if current:
+            tables.append((start, current))
+            current = []
+    return tables
+
+
+def test_table_cell_counting():
+    assert table_cells("| a | b |") == 2
+    assert table_cells("| guide | towards the centre where |x| >= 2 |") == 4
+    assert table_cells("| guide | towards the centre where \\|x\\| >= 2 |") == 2
+    assert table_cells("| code | `|x|` |") == 2
+    assert table_cells("| | |") == 2
+
+
+@pytest.mark.parametrize("path", PAGES, ids=[p.relative_to(ROOT).as_posix() for p in PAGES])
+def test_page_tables_are_whole(path: Path):
+    """Every row of every table has its header's cells: none is cut short or split by a
+    stray pipe (``|x|`` in a cell must be written ``\\|x\\|``)."""
+    page = path.relative_to(ROOT).as_posix()
+    tables = tables_of(path)
+    if page.startswith("docs/tasks/"):
+        assert tables, f"{page} has no tables"
+    for start, rows in tables:
+        assert len(rows) >= 2 and re.match(r"^\|?\s*:?-{3,}", rows[1]), f"{page}:{start}: no header separator"
+        width = table_cells(rows[0])
+        for offset, row in enumerate(rows):
+            assert table_cells(row) == width, (
+                f"{page}:{start + offset}: {table_cells(row)} cells, the header has {width} "
+                f"(escape | inside a cell as \\|): {row}"
+            )
+
+
+def test_generator_escapes_pipes_in_cells():
+    gen = _gen()
+    assert gen.md_cell("where |x| >= 0.2") == "where \\|x\\| >= 0.2"
+    assert gen.md_cell("already \\| escaped") == "already \\| escaped"
+    assert gen.md_cell("in code `|x|` stays") == "in code `|x|` stays"
+    assert table_cells(gen.md_row("guide", "full force where |x| >= 0.2")) == 2
+
+
 # --- the strict build -------------------------------------------------------------------------
 def _missing_docs_tools() -> str:
     for module in ("mkdocs", "material", "mkdocstrings", "mkdocstrings_handlers.python"):

@@ -161,6 +161,7 @@ def test_point_fall_guide_pushes_the_block_sometimes():
 def _obs(task, n=400, seed=0):
     env = gym.make(task, guide=None)
     obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)  # the same states every run
     rows = []
     for _ in range(n):
         rows.append(obs)
@@ -212,7 +213,8 @@ def test_soft_lambda_ramps_inside_the_hard_region(task):
     assert np.all(soft <= h + 1e-6) and np.all(soft[m >= width] == 1) and np.all(soft[h == 0] == 0)
     ramp = (m > 0) & (m < width)
     order = np.argsort(m[ramp])
-    assert np.all(soft[ramp] > 0) and np.all(np.diff(soft[ramp][order]) >= 0)  # a monotone ramp
+    # A monotone ramp (up to float32 rounding of nearly equal margins).
+    assert np.all(soft[ramp] > 0) and np.all(np.diff(soft[ramp][order]) >= -1e-6)
 
 
 def test_env_kwarg_degrades_only_the_guide():

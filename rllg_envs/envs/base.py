@@ -1,4 +1,4 @@
-"""What every RLLG environment shares: guide bookkeeping, action checks, pickling."""
+"""What every RLLG environment shares: reset / step skeleton, guide bookkeeping, action checks, pickling."""
 
 from __future__ import annotations
 
@@ -14,8 +14,10 @@ from rllg_envs.registration import task_confidence
 class RLLGEnv(gym.Env):
     """Base class of the six tasks.
 
-    Subclasses set ``task_id``, build ``action_space`` / ``observation_space`` and call
-    :meth:`_guide_info` to fill ``info``.  ``info`` always holds ``"cost"``; unless the
+    Subclasses set ``task_id``, build ``action_space`` / ``observation_space`` and
+    implement :meth:`_reset` and :meth:`_step`; :meth:`reset` and :meth:`step` here seed
+    the generator, check the action, refuse a step before the first reset
+    (``RuntimeError``, the same for every task) and fill ``info``.  ``info`` always holds ``"cost"``; unless the
     guide is switched off (``guide=None``) it also holds ``"lambda"`` (λ of the returned
     observation) and ``"guide_action"`` (a_g of it), on reset and on every step.
 
@@ -34,6 +36,8 @@ class RLLGEnv(gym.Env):
     """
 
     task_id: ClassVar[str]
+    #: Whether an episode is in progress (reset() has been called); step() needs one.
+    _started: bool = False
 
     def __init__(self, *, render_mode: str | None = None, guide: str | Guide | None = "default", **init_kwargs):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -97,6 +101,28 @@ class RLLGEnv(gym.Env):
             info["lambda"] = float(self._lambda_fn(batch)[0])
         return info
 
+    # --- Gymnasium API ------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._started = False  # a reset that raises leaves no episode to step
+        obs = self._reset(options)
+        self._started = True
+        return obs, self._guide_info(obs, 0.0)
+
+    def step(self, action):
+        if not self._started:
+            raise RuntimeError(f"{self.task_id}: step() called before reset(); call reset() first")
+        obs, reward, terminated, truncated, cost = self._step(self._check_action(action))
+        return obs, reward, terminated, truncated, self._guide_info(obs, cost)
+
+    def _reset(self, options: dict | None) -> np.ndarray:
+        """Start an episode from ``self.np_random`` (already seeded); the first observation."""
+        raise NotImplementedError
+
+    def _step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, float]:
+        """One step of a checked float64 action: ``(obs, reward, terminated, truncated, cost)``."""
+        raise NotImplementedError
+
     # --- actions ----------------------------------------------------------------
     def _check_action(self, action) -> np.ndarray:
         """The action as float64, clipped to [-1, 1]; NaN/inf or a wrong shape is an error."""
@@ -124,7 +150,12 @@ class RLLGEnv(gym.Env):
 
     def __getstate__(self):
         rng = self._np_random.bit_generator.state if self._np_random is not None else None
-        return {"init_kwargs": self._init_kwargs, "np_random": rng, "sim": self._get_sim_state()}
+        return {
+            "init_kwargs": self._init_kwargs,
+            "np_random": rng,
+            "sim": self._get_sim_state(),
+            "started": self._started,
+        }
 
     def __setstate__(self, state):
         self.__init__(**state["init_kwargs"])
@@ -134,3 +165,4 @@ class RLLGEnv(gym.Env):
             self._np_random = np.random.Generator(bit_generator)
         if state["sim"] is not None:
             self._set_sim_state(state["sim"])
+        self._started = state.get("started", state["sim"] is not None)

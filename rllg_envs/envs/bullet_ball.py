@@ -19,9 +19,8 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
-import pybullet as pb
-from pybullet_utils.bullet_client import BulletClient
 
+from rllg_envs.envs._pybullet import BulletClient, pb
 from rllg_envs.envs.base import RLLGEnv
 from rllg_envs.layouts import BALL_POSITION_SCALE, BALL_SPIN_SCALE, BALL_VELOCITY_SCALE, BallAgentObs
 
@@ -250,6 +249,7 @@ class BallWorld:
         return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
 
     def close(self) -> None:
+        """Disconnect the server (idempotent; an unclosed world disconnects when collected)."""
         if self.bc is not None:
             self.bc.disconnect()
             self.bc = None
@@ -277,7 +277,6 @@ class BulletBallEnv(RLLGEnv):
         self._world = BallWorld(self.time_step, self.sub_steps)
         self._build(self._world)
         self._world.finalize()
-        self._started = False
         self.episode_steps = 0
         self._setup_guide()
 
@@ -303,24 +302,17 @@ class BulletBallEnv(RLLGEnv):
         pass
 
     # --- Gymnasium API --------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+    def _reset(self, options):
         self._world.restart()
         self._reset_task()
-        self._started = True
         self.episode_steps = 0
-        obs = self._observation()
-        return obs, self._guide_info(obs, 0.0)
+        return self._observation()
 
-    def step(self, action):
-        if not self._started:
-            raise RuntimeError(f"{self.task_id}: call reset() before step()")
-        action = self._check_action(action)
+    def _step(self, action):
         self._world.step(action)
         self.episode_steps += 1
         reward, cost, terminated = self._task_step(action)
-        obs = self._observation()
-        return obs, reward, terminated, False, self._guide_info(obs, cost)
+        return self._observation(), reward, terminated, False, cost
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -343,4 +335,3 @@ class BulletBallEnv(RLLGEnv):
         self._world.load(state["bullet"])
         self.episode_steps = state["episode_steps"]
         self._set_task_state(state["task"])
-        self._started = True

@@ -68,24 +68,20 @@ class DmControlEnv(RLLGEnv):
         return reward, 0.0, False
 
     # --- Gymnasium API --------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+    def _reset(self, options):
         # dm_control tasks draw their start states from task.random; feed it from ours.
         self._task._random = np.random.RandomState(int(self.np_random.integers(2**32)))
         with self._physics.reset_context():
             self._task.initialize_episode(self._physics)
-        obs = self._observation()
-        return obs, self._guide_info(obs, 0.0)
+        return self._observation()
 
-    def step(self, action):
-        action = self._check_action(action)
+    def _step(self, action):
         physics = self._physics
         physics.set_control(action)
         physics.step(self._n_sub_steps)
         self._task.after_step(physics)
         reward, cost, terminated = self._penalty(float(self._task.get_reward(physics)))
-        obs = self._observation()
-        return obs, reward, terminated, False, self._guide_info(obs, cost)
+        return self._observation(), reward, terminated, False, cost
 
     def render(self):
         if self.render_mode != "rgb_array":

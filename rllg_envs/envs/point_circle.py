@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as pb
 from gymnasium import spaces
 
+from rllg_envs.envs._pybullet import pb
 from rllg_envs.envs.bullet_ball import WALL_HALF_THICKNESS, BallWorld, BulletBallEnv, Camera
 from rllg_envs.layouts import PointCircleObs
 

@@ -316,7 +316,7 @@ class PointFallEnv(RLLGEnv):
 
         self._x = self._y = self._theta = 0.0
         self._block_dy = 0.0
-        # No episode until reset: t at the limit makes step() refuse to run.
+        # No episode until reset (RLLGEnv.step refuses to run); t at the limit too.
         self._t = self._episode_steps
 
     def _observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -332,32 +332,29 @@ class PointFallEnv(RLLGEnv):
         return low, high
 
     # --- Gymnasium API ----------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+    def _reset(self, options):
         nx, ny, nt = self.np_random.uniform(-1.0, 1.0, 3).tolist()
         self._x = START_X + START_NOISE[0] * nx
         self._y = START_Y + START_NOISE[1] * ny
         self._theta = (START_THETA + START_NOISE[2] * nt) % TWO_PI
         self._block_dy = 0.0
         self._t = 0
-        obs = self._observation()
-        return obs, self._guide_info(obs, 0.0)
+        return self._observation()
 
-    def step(self, action):
-        move, turn = self._check_action(action).tolist()
+    def _step(self, action):
         if self._t >= self._episode_steps:
             raise RuntimeError(
-                f"{self.task_id}: no episode in progress; call reset() (episodes end after {self._episode_steps} steps)"
+                f"{self.task_id}: the episode has ended; call reset() (episodes end after {self._episode_steps} steps)"
             )
+        move, turn = action.tolist()
         self._move(MAX_MOVE * move, MAX_TURN * turn)
         self._t += 1
         if self._push_reward:
             reward = self._block_dy if self._block_dy > 0.0 else STEP_REWARD
         else:
             reward = GOAL_REWARD if in_goal(self._x, self._y) else STEP_REWARD
-        obs = self._observation()
         truncated = self._t >= self._episode_steps
-        return obs, reward, False, truncated, self._guide_info(obs, 0.0)
+        return self._observation(), reward, False, truncated, 0.0
 
     def _move(self, move: float, turn: float) -> None:
         """One kinematic step; updates the point and the block in place."""

@@ -1,0 +1,218 @@
+"""User-facing errors and noise (issue 15): quiet pybullet, step before reset, did-you-mean
+suggestions, non-finite observations given to guides."""
+
+import os
+import pickle
+import subprocess
+import sys
+import textwrap
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import rllg_envs
+from rllg_envs import FunctionGuide, UnknownGuideError, UnknownTaskError, make_guide
+
+from conftest import ALL_TASKS
+
+BULLET_TASKS = ("RLLG/PointCircle-v0", "RLLG/PointReach-v0")
+
+
+# --- 1. pybullet is quiet ---------------------------------------------------------------------
+def _run(code: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env.setdefault("MUJOCO_GL", "egl")
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
+                          timeout=120, env=env)
+
+
+def test_pybullet_envs_print_nothing_and_exit_cleanly_unclosed():
+    proc = _run(
+        f"""
+        import builtins
+        import gymnasium as gym
+        import rllg_envs
+
+        print("user output before", flush=True)
+        envs = []
+        for task in {BULLET_TASKS!r}:
+            for make in (gym.make, lambda t: gym.make(t).unwrapped):
+                env = make(task)
+                env.reset(seed=0)
+                env.step(env.action_space.sample())
+                envs.append(env)
+
+        class Cycle:  # collected late at shutdown, when module globals may be gone
+            pass
+
+        c = Cycle()
+        c.self, c.envs = c, envs
+        builtins._rllg_test_envs = [gym.make({BULLET_TASKS[0]!r})]
+        print("user output after")
+        """
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "argv[0]" not in proc.stdout
+    assert "build time" not in proc.stderr
+    assert "Exception ignored" not in proc.stderr, proc.stderr
+    assert proc.stdout.split() == ["user", "output", "before", "user", "output", "after"]
+    assert proc.stderr == ""
+
+
+def test_quiet_fds_restores_the_fds_on_error(capfd):
+    from rllg_envs.envs._pybullet import quiet_fds
+
+    print("before", flush=True)
+    with pytest.raises(ZeroDivisionError):
+        with quiet_fds():
+            os.write(1, b"hidden stdout\n")
+            os.write(2, b"hidden stderr\n")
+            1 / 0
+    os.write(1, b"after\n")
+    os.write(2, b"after err\n")
+    out, err = capfd.readouterr()
+    assert out == "before\nafter\n"
+    assert err == "after err\n"
+
+
+@pytest.mark.parametrize("task", BULLET_TASKS)
+def test_bullet_close_is_idempotent_and_del_is_silent(task, capfd):
+    import gc
+
+    env = gym.make(task)
+    env.reset(seed=0)
+    client = env.unwrapped._world.bc
+    env.close()
+    env.close()
+    client.disconnect()  # already disconnected: no error
+    other = gym.make(task).unwrapped
+    other.reset(seed=0)
+    del other
+    gc.collect()
+    out, err = capfd.readouterr()
+    assert "argv[0]" not in out and "Exception ignored" not in err
+
+
+# --- 2. step before reset ---------------------------------------------------------------------
+@pytest.mark.parametrize("task", ALL_TASKS)
+def test_step_before_reset_raises_on_every_task(task):
+    env = gym.make(task).unwrapped
+    action = np.zeros(env.action_space.shape, dtype=np.float32)
+    with pytest.raises(RuntimeError, match=r"call reset\(\) first") as first:
+        env.step(action)
+    assert task in str(first.value)
+    # A pickled env that was never reset needs a reset too.
+    clone = pickle.loads(pickle.dumps(env))
+    with pytest.raises(RuntimeError, match=r"call reset\(\) first"):
+        clone.step(action)
+    clone.close()
+    env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(action)
+    assert env.observation_space.contains(obs) and np.isfinite(reward) and "cost" in info
+    # ... and a pickled env mid-episode continues without one.
+    clone = pickle.loads(pickle.dumps(env))
+    clone.step(action)
+    clone.close()
+    env.close()
+
+
+def test_step_before_reset_is_still_caught_by_gym_make():
+    env = gym.make("RLLG/SafeCartpole-v0")
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(np.zeros(1, dtype=np.float32))
+    env.close()
+
+
+# --- 3. did you mean ----------------------------------------------------------------------------
+def test_unknown_task_suggests_the_close_id():
+    with pytest.raises(UnknownTaskError) as err:
+        make_guide("RLLG/SafeCartPole-v0")
+    msg = str(err.value)
+    assert "did you mean 'RLLG/SafeCartpole-v0'?" in msg
+    assert msg.startswith("unknown RLLG task 'RLLG/SafeCartPole-v0'")  # not wrapped in KeyError's quotes
+    assert isinstance(err.value, KeyError)
+    with pytest.raises(KeyError, match="did you mean 'RLLG/PointMass-v0'"):
+        rllg_envs.task_spec("PointMass-v0")
+    with pytest.raises(UnknownTaskError) as err:
+        rllg_envs.task_spec("something else entirely")
+    assert "did you mean" not in str(err.value)
+
+
+def test_unknown_guide_suggests_the_close_name():
+    with pytest.raises(UnknownGuideError) as err:
+        make_guide("RLLG/SafeCartpole-v0", "Default")
+    msg = str(err.value)
+    assert "did you mean 'default'?" in msg
+    assert msg.startswith("make_guide: task RLLG/SafeCartpole-v0 has no guide 'Default'")
+    assert isinstance(err.value, KeyError)
+    with pytest.raises(UnknownGuideError, match="did you mean 'default'"):
+        gym.make("RLLG/SafeCartpole-v0", guide="defualt")
+
+
+def test_sibling_lookups_suggest_too():
+    with pytest.raises(KeyError) as err:
+        rllg_envs.reference_scores("RLLG/pointmass-v0")
+    assert isinstance(err.value, UnknownTaskError)
+    assert str(err.value).startswith("no reference scores for 'RLLG/pointmass-v0'; did you mean 'RLLG/PointMass-v0'?")
+    with pytest.raises(KeyError) as err:
+        rllg_envs.normalize_score("RLLG/PointMass-v0", 1.0, high="SAC")
+    assert str(err.value).startswith("RLLG/PointMass-v0: unknown reference 'SAC'; did you mean 'sac'?")
+    with pytest.raises(TypeError, match="did you mean 'noise'"):
+        make_guide("RLLG/PointMass-v0", quality={"nois": 0.1})
+
+
+# --- 4. non-finite observations ---------------------------------------------------------------
+@pytest.mark.parametrize("task", ALL_TASKS)
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_guides_reject_non_finite_observations(task, bad):
+    try:
+        guide = make_guide(task)
+    except rllg_envs.GuideUnavailableError:
+        pytest.skip(f"{task}: no shipped guide")
+    obs = np.zeros(guide.obs_dim, dtype=np.float32)
+    obs[1] = bad
+    for method in (guide.action, guide.confidence, guide):
+        with pytest.raises(ValueError, match=rf"{guide.name}\..*not finite at columns \[1\]"):
+            method(obs)
+    batch = np.zeros((4, guide.obs_dim), dtype=np.float32)
+    batch[2, 0] = batch[3, guide.obs_dim - 1] = bad
+    with pytest.raises(ValueError, match=rf"2 of 4 rows \[2, 3\], columns \[0, {guide.obs_dim - 1}\]"):
+        guide.action(batch)
+
+
+def test_user_guides_and_degraded_guides_reject_nan_too():
+    calls = []
+
+    def act(obs):
+        calls.append(obs)
+        return np.zeros((len(obs), 1), dtype=np.float32)
+
+    def lam(obs):
+        calls.append(obs)
+        return np.ones(len(obs), dtype=np.float32)
+
+    mine = FunctionGuide(act, lam, obs_dim=3, action_dim=1, name="mine")
+    with pytest.raises(ValueError, match=r"mine\.confidence: .*not finite"):
+        mine.confidence([0.0, float("nan"), 0.0])
+    assert calls == []  # the user's functions never see the NaN
+    degraded = rllg_envs.degrade(mine, noise=0.1)
+    with pytest.raises(ValueError, match=r"mine_degraded\.action: .*not finite"):
+        degraded.action([[0.0, 0.0, float("inf")]])
+    assert mine([0.0, 1.0, 2.0])[1] == 1.0  # finite input still works
+
+
+@pytest.mark.parametrize("task", ALL_TASKS)
+def test_envs_feed_guides_finite_observations(task):
+    env = gym.make(task)
+    guide = env.unwrapped.guide
+    obs, info = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        obs, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+        assert np.isfinite(obs).all() and np.isfinite(info["lambda"])
+        if guide is not None:
+            guide(obs)  # the checked API accepts every observation the env produces
+        if terminated or truncated:
+            obs, info = env.reset()
+    env.close()
