@@ -38,8 +38,6 @@ import ast
 import itertools
 import json
 import os
-import re
-import shutil
 import sys
 import time
 import traceback
@@ -47,13 +45,15 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import rllg_envs
+from rllg_envs.baselines import report
 from rllg_envs.baselines.agents import AGENTS, SCHEDULED
 from rllg_envs.baselines.config import has_delta_schedule, task_defaults
+from rllg_envs.baselines.trainer import AGENT_PARAMS
 
 #: Grid keys that only reference agents understand.
-REFERENCE_ONLY = ("phi", "beta", "delta", "schedule_period", "lambda_threshold", "update_mode", "fuse")
+REFERENCE_ONLY = tuple(k for k in AGENT_PARAMS if k not in ("hidden", "replay_size", "batch_size"))
 #: Grid keys that are fields of :class:`~rllg_envs.baselines.trainer.TrainConfig`.
-REFERENCE_KEYS = REFERENCE_ONLY + ("hidden", "replay_size", "batch_size")
+REFERENCE_KEYS = AGENT_PARAMS
 #: Runs a worker process does before it is replaced: bounds what one process accumulates
 #: (compiled updates, see :data:`rllg_envs.baselines.sac.AGENTS_PER_PROCESS`; memory).
 RUNS_PER_WORKER = 16
@@ -69,6 +69,14 @@ class Protocol:
     eval_episodes: int = 5
     start_steps: int = 1000
     compile: bool = True
+
+    def __post_init__(self):
+        for name in ("epochs", "steps_per_epoch", "eval_episodes"):
+            value = getattr(self, name)
+            if value is not None and value < 1:
+                raise ValueError(f"--{name.replace('_', '-')} must be positive, got {value}")
+        if self.start_steps < 0:
+            raise ValueError(f"--start-steps must be >= 0, got {self.start_steps}")
 
 
 @dataclass(frozen=True)
@@ -86,8 +94,7 @@ class RunSpec:
     @property
     def config_id(self) -> str:
         """``<agent>[__k=v_…]``: the agent and its hyper-parameters, as a folder name."""
-        text = self.agent.replace(":", "-") + ("__" + "_".join(f"{k}={_fmt(v)}" for k, v in self.params) if self.params else "")
-        return re.sub(r"[^A-Za-z0-9._=+-]", "_", text)
+        return report.config_id(self.agent, dict(self.params))
 
     @property
     def run_id(self) -> str:
@@ -101,12 +108,6 @@ class RunSpec:
     def from_json(cls, d: dict) -> "RunSpec":
         params = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in d["params"].items()))
         return cls(d["agent"], d["task"], int(d["seed"]), params, Protocol(**d["protocol"]))
-
-
-def _fmt(v) -> str:
-    if isinstance(v, tuple):
-        return "-".join(str(x) for x in v)
-    return str(v)
 
 
 def parse_value(text: str):
@@ -294,35 +295,56 @@ def _run(spec: RunSpec, run_dir: Path) -> str:
     return "resumed" if resumed else "complete"
 
 
+def _train_config(spec: RunSpec, run_dir: Path):
+    from rllg_envs.baselines.trainer import TrainConfig
+
+    p = spec.protocol
+    return TrainConfig(agent=spec.agent, env=spec.task, seed=spec.seed, epochs=spec.epochs,
+                       steps_per_epoch=p.steps_per_epoch, eval_episodes=p.eval_episodes, start_steps=p.start_steps,
+                       out=str(run_dir), compile=p.compile, progress=False, **dict(spec.params))
+
+
+def _protocol_config(spec: RunSpec, run_dir: Path):
+    from rllg_envs.baselines.third_party import ProtocolConfig
+
+    p = spec.protocol
+    return ProtocolConfig(agent=spec.agent, env=spec.task, seed=spec.seed, epochs=spec.epochs,
+                          steps_per_epoch=p.steps_per_epoch, eval_episodes=p.eval_episodes,
+                          start_steps=p.start_steps, out=str(run_dir), agent_kwargs=dict(spec.params),
+                          progress=False)
+
+
+def validate(specs: list[RunSpec]) -> None:
+    """Check every run's configuration as its trainer will, so that a bad value fails the
+    sweep before anything is created, not every run after it is launched."""
+    for spec in specs:
+        try:
+            (_train_config if spec.agent in AGENTS else _protocol_config)(spec, Path(".")).validate()
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{spec.run_id}: {err}") from None
+
+
 def _run_reference(spec: RunSpec, run_dir: Path, started: bool) -> bool:
     """Train (or continue) a reference agent with the trainer; returns whether it resumed a checkpoint."""
-    from rllg_envs.baselines.trainer import TrainConfig, train
+    from rllg_envs.baselines.trainer import train
 
-    if started and not (run_dir / "checkpoint.pt").exists():
-        # Killed during its first epoch: nothing to resume, start again.
-        for name in ("metrics.csv", "config.json"):
-            (run_dir / name).unlink(missing_ok=True)
-        shutil.rmtree(run_dir / "buffer", ignore_errors=True)
-        shutil.rmtree(run_dir / "tb", ignore_errors=True)
+    from rllg_envs.baselines.trainer import clear_run
+
+    # A run killed during its first epoch has no checkpoint: the trainer starts it again;
+    # one killed before it wrote its config.json is only a stub: start it afresh.
+    if started and not (run_dir / "config.json").exists():
+        clear_run(run_dir)
         started = False
-    p = spec.protocol
-    config = TrainConfig(agent=spec.agent, env=spec.task, seed=spec.seed, epochs=spec.epochs,
-                         steps_per_epoch=p.steps_per_epoch, eval_episodes=p.eval_episodes, start_steps=p.start_steps,
-                         out=str(run_dir), compile=p.compile, progress=False, **dict(spec.params))
-    train(config, resume=started)
-    return started
+    resumed = started and (run_dir / "checkpoint.pt").exists()
+    train(_train_config(spec, run_dir), resume=started)
+    return resumed
 
 
 def _run_third_party(spec: RunSpec, run_dir: Path, started: bool) -> bool:
-    from rllg_envs.baselines.third_party import ProtocolConfig, train_protocol
+    from rllg_envs.baselines.third_party import train_protocol
 
-    p = spec.protocol
-    config = ProtocolConfig(agent=spec.agent, env=spec.task, seed=spec.seed, epochs=spec.epochs,
-                            steps_per_epoch=p.steps_per_epoch, eval_episodes=p.eval_episodes,
-                            start_steps=p.start_steps, out=str(run_dir), agent_kwargs=dict(spec.params),
-                            progress=False)
     resumed = started and (run_dir / "checkpoint.pkl").exists()
-    train_protocol(config, resume=started)
+    train_protocol(_protocol_config(spec, run_dir), resume=started)
     return resumed
 
 

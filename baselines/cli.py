@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 import rllg_envs
 from rllg_envs import GuideUnavailableError, UnknownGuideError, UnknownTaskError
 
 #: Errors that are the user's input, reported as one line rather than a traceback.
 USAGE_ERRORS: tuple[type[Exception], ...] = (
-    UnknownTaskError, UnknownGuideError, GuideUnavailableError, ValueError, FileExistsError,
+    UnknownTaskError, UnknownGuideError, GuideUnavailableError, ValueError, FileExistsError, FileNotFoundError,
 )
 AGENT_NAMES = ("sac", "sag", "naive-sag", "pig", "pag", "rg")
 
@@ -41,20 +42,42 @@ def _hidden(text: str) -> tuple[int, ...]:
     return sizes
 
 
+def _period(text: str):
+    if text == "auto":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a positive integer or 'auto', got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"a positive integer or 'auto', got {text!r}")
+    return value
+
+
 def _train(args) -> int:
     try:
         from rllg_envs.baselines.trainer import TrainConfig, train
     except ImportError as err:
         sys.exit(f"rllg train needs the agents extra (torch): pip install 'rllg-envs[agents]' ({err})")
     out = args.out or f"runs/{args.env.replace('/', '_')}/{args.agent}/seed{args.seed}"
+    period = args.schedule_period
     config = TrainConfig(
         agent=args.agent, env=args.env, seed=args.seed, epochs=args.epochs, steps_per_epoch=args.steps_per_epoch,
         eval_episodes=args.eval_episodes, start_steps=args.start_steps, hidden=args.hidden,
         replay_size=args.replay_size, phi=args.phi, beta=args.beta, delta=args.delta,
-        schedule_period=args.schedule_period, update_mode=args.update_mode, fuse=args.fuse, out=out,
-        compile=not args.no_compile, progress=not args.quiet,
+        schedule_period=period if period in (None, "auto") else int(period), update_mode=args.update_mode,
+        fuse=args.fuse, out=out, compile=not args.no_compile, progress=not args.quiet,
     )
-    rows = train(config, resume=args.resume)
+    print(f"{args.agent} on {args.env}, seed {args.seed}: one row per epoch in {out}/metrics.csv "
+          "(progress: ret = mean evaluation return, viol = training safety violations so far, "
+          "sps = training steps per second; every column: docs/agents.md)", flush=True)
+    try:
+        rows = train(config, resume=args.resume)
+    except KeyboardInterrupt:
+        done = _epochs_done(out)
+        again = _resume_command(args.argv, out)
+        print(f"\ninterrupted: {done} complete epoch(s) are saved in {out}; continue with: {again}", file=sys.stderr)
+        return 130
     if rows:
         last = rows[-1]
         print(f"{args.agent} on {args.env}, seed {args.seed}: epoch {last['epoch']} eval return "
@@ -62,6 +85,25 @@ def _train(args) -> int:
     else:
         print(f"{out}: already complete")
     return 0
+
+
+def _epochs_done(out: str) -> int:
+    from pathlib import Path
+
+    path = Path(out) / "metrics.csv"
+    return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
+
+
+def _resume_command(argv: list[str], out: str) -> str:
+    """This very command line, with ``--resume`` and an explicit ``--out``."""
+    import shlex
+
+    argv = list(argv)
+    if "--out" not in argv and not any(a.startswith("--out=") for a in argv):
+        argv += ["--out", out]
+    if "--resume" not in argv:
+        argv.append("--resume")
+    return "rllg " + " ".join(shlex.quote(a) for a in argv)
 
 
 def _bench(args) -> int:
@@ -81,6 +123,7 @@ def _bench(args) -> int:
     for (agent, task), why in missing.items():
         print(f"skipping {agent} on {task}: {why}")
     specs = [s for s in specs if (s.agent, s.task) not in missing]
+    bench.validate(specs)  # every run's settings, before any folder is made
     if args.dry_run:
         for s in specs:
             print(s.run_id)
@@ -119,7 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train", help="train a reference agent under the paper's protocol")
     p.add_argument("--agent", required=True, choices=AGENT_NAMES)
-    p.add_argument("--env", required=True, help="task id, e.g. RLLG/SafeCartpole-v0")
+    p.add_argument("--env", "--task", dest="env", required=True, help="task id, e.g. RLLG/SafeCartpole-v0")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--epochs", type=int, help="default: the task's (paper: 1000 or 2000)")
     p.add_argument("--steps-per-epoch", type=int, default=1000)
@@ -136,10 +179,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--phi", type=float, help="PAG: bound Φ of the perturbation")
     p.add_argument("--beta", type=float, help="PIG/RG: β₀; PAG: scale of β_PAG")
     p.add_argument("--delta", type=float, help="decay/growth factor δ of the β schedule (κ = epoch // period)")
-    p.add_argument("--schedule-period", type=int,
-                   help="epochs per step of κ in the β schedule (default: the paper's 50)")
+    p.add_argument("--schedule-period", type=_period,
+                   help="epochs per step of κ = ⌊epoch / period⌋ in the β schedule (default 50, the paper's period); "
+                        "auto: scaled to this run's budget so κ ends where the paper's does, "
+                        "max(1, round(50 × epochs / the paper's epochs for the task))")
     p.add_argument("--out", help="run directory (default runs/<task>/<agent>/seed<N>)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in --out; the other flags must repeat the run's own settings (a "
+                        "mismatch is refused, naming the fields) except --epochs, which may extend it")
     p.add_argument("--no-compile", action="store_true", help="eager updates (slower; no compile time)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
@@ -149,7 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "same command skips complete runs and resumes interrupted ones.")
     p.add_argument("--agent", action="append", required=True,
                    help=f"repeatable: {', '.join(AGENT_NAMES)}, sb3:ALGO (e.g. sb3:SAC) or module:Class")
-    p.add_argument("--task", action="append", required=True, help="repeatable task id, or 'all'")
+    p.add_argument("--task", "--env", dest="task", action="append", required=True,
+                   help="repeatable task id, or 'all'")
     p.add_argument("--seeds", default="0-4", help="e.g. 0-4 (inclusive) or 0,1,2 (default 0-4: the paper's 5)")
     p.add_argument("--grid", action="append", metavar="KEY=V1,V2",
                    help="repeatable hyper-parameter axis, e.g. phi=0.3,0.5 or delta=0.8,0.9 or hidden=64-64,256-256")
@@ -178,13 +226,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"rllg: warning: {message}", file=sys.stderr if file is None else file)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except USAGE_ERRORS as err:
-        parser.exit(2, f"rllg {args.command}: error: {err.args[0] if err.args else err}\n")
+    args.argv = list(sys.argv[1:] if argv is None else argv)
+    with warnings.catch_warnings():  # restores warnings.showwarning on the way out
+        # Warnings meant for the user (e.g. a β that stays 0) as one line each, no source line.
+        warnings.showwarning = _show_warning
+        try:
+            return args.func(args)
+        except USAGE_ERRORS as err:
+            parser.exit(2, f"rllg {args.command}: error: {err.args[0] if err.args else err}\n")
 
 
 if __name__ == "__main__":

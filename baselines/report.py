@@ -1,8 +1,9 @@
 """``rllg report DIR``: the paper's tables and plots from a sweep directory.
 
-Reads every complete run below ``DIR`` (a ``summary.json`` beside its ``spec.json`` and
-``metrics.csv``; runs still in progress are counted and left out) and writes, in
-``DIR/report`` unless told otherwise:
+Reads every complete run below ``DIR`` — a sweep's (``summary.json`` beside its
+``spec.json`` and ``metrics.csv``) or ``rllg train``'s (``config.json`` and a
+``metrics.csv`` with all its epochs); runs still in progress are counted and left out — and
+writes, in ``DIR/report`` unless told otherwise:
 
 * ``auc.md`` / ``auc.csv`` — normalised AUC (:mod:`rllg_envs.baselines.metrics`), mean ± std
   over seeds, of each agent's best configuration per task (highest mean AUC on the seeds
@@ -23,6 +24,9 @@ Reads every complete run below ``DIR`` (a ``summary.json`` beside its ``spec.jso
 
 CR* is computed per task over *every* configuration of every agent found (the max over
 agents and epochs of the seed-mean curve), so adding a run can change other agents' AUCs.
+A task whose CR* is not positive, or whose runs are all still in random warm-up (every
+epoch's ``env_steps`` ≤ the run's ``start_steps``), has no normalised AUC: its cells give
+the reason instead of a number, and it is left out of the totals and aggregates.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,6 +70,14 @@ class Run:
     seed: int
     dir: Path
     rows: list[dict]
+    start_steps: int = 0  # uniform random actions before this many steps (warm-up)
+    eval_episodes: int = 5
+    steps_per_epoch: int = 1000
+
+    @property
+    def in_warmup(self) -> bool:
+        """Whether every epoch of the run collected only warm-up (random) steps."""
+        return all(float(r["env_steps"]) <= self.start_steps for r in self.rows)
 
     def column(self, name: str) -> np.ndarray:
         return np.array([float(r[name]) for r in self.rows])
@@ -81,6 +94,7 @@ class Config:
     runs: list[Run]
     curves: np.ndarray  # (seeds, K) eval returns
     auc: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per seed
+    unscored: str | None = None  # why its task has no normalised AUC, if it has none
 
     @property
     def seeds(self) -> list[int]:
@@ -148,20 +162,46 @@ def _slug(text: str) -> str:
 
 
 # --------------------------------------------------------------------------- loading
+def config_id(agent: str, params: dict) -> str:
+    """``<agent>[__k=v_…]``: an agent and its hyper-parameters, as a folder name."""
+    text = agent.replace(":", "-") + ("__" + "_".join(
+        f"{k}={'-'.join(map(str, v)) if isinstance(v, (list, tuple)) else v}" for k, v in sorted(params.items()))
+        if params else "")
+    return re.sub(r"[^A-Za-z0-9._=+-]", "_", text)
+
+
+def _metrics_rows(d: Path) -> list[dict]:
+    with open(d / "metrics.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
 def load_runs(root) -> tuple[list[Run], list[Path]]:
     """Complete runs below ``root`` and the directories of the incomplete ones."""
     root = Path(root)
     runs, incomplete = [], []
-    for spec_path in sorted(root.rglob("spec.json")):
+    for spec_path in sorted(root.rglob("spec.json")):  # runs of a sweep (rllg bench)
         d = spec_path.parent
         if not (d / "summary.json").exists():
             incomplete.append(d)
             continue
         spec = json.loads(spec_path.read_text())
-        with open(d / "metrics.csv", newline="") as f:
-            rows = list(csv.DictReader(f))
-        config_id = Path(spec["run_id"]).parent.name
-        runs.append(Run(spec["task"], spec["agent"], config_id, spec["params"], int(spec["seed"]), d, rows))
+        p = spec["protocol"]
+        runs.append(Run(spec["task"], spec["agent"], Path(spec["run_id"]).parent.name, spec["params"],
+                        int(spec["seed"]), d, _metrics_rows(d), int(p.get("start_steps", 0)), int(p["eval_episodes"]),
+                        int(p["steps_per_epoch"])))
+    for config_path in sorted(root.rglob("config.json")):  # runs of rllg train
+        d = config_path.parent
+        if (d / "spec.json").exists() or not (d / "metrics.csv").exists():
+            continue
+        config = json.loads(config_path.read_text())
+        train, rows = config.get("train"), _metrics_rows(d)
+        if not isinstance(train, dict) or "agent" not in train or len(rows) < int(config.get("epochs", 0)):
+            incomplete.append(d)
+            continue
+        params = config.get("params", {})
+        runs.append(Run(train["env"], train["agent"], config_id(train["agent"], params), params, int(train["seed"]), d,
+                        rows[: int(config["epochs"])], int(train.get("start_steps", 0)), int(train["eval_episodes"]),
+                        int(train["steps_per_epoch"])))
     return runs, incomplete
 
 
@@ -188,9 +228,15 @@ def score(configs: list[Config], notes: list[str]) -> tuple[dict[str, float], di
     for task in sorted({c.task for c in configs}, key=task_key):
         group_ = [c for c in configs if c.task == task]
         cr[task] = metrics.cr_star([c.curves for c in group_])
+        reason = None
         if cr[task] <= 0:
-            notes.append(f"{task}: CR* = {cr[task]:.3g} ≤ 0, its normalised AUCs are not meaningful")
+            reason = f"not scored: CR* = {cr[task]:.3g} ≤ 0"
+        elif all(r.in_warmup for c in group_ for r in c.runs):
+            reason = "not scored: every run is still in random warm-up"
+        if reason:
+            notes.append(f"{task}: {reason}; the normalised AUC divides by CR* and would not mean anything")
         for c in group_:
+            c.unscored = reason
             c.auc = (metrics.normalised_auc(c.curves, cr[task]) if cr[task] != 0
                      else np.full(len(c.runs), math.nan))
     return cr, select_best(configs)
@@ -242,15 +288,16 @@ def auc_tables(out: Path, configs, cr, best) -> tuple[str, list[Path]]:
         cells = []
         for a in agents:
             c = best.get((task, a))
-            cells.append(_pm(c.auc) if c is not None else "—")
+            cells.append("—" if c is None else c.unscored or _pm(c.auc))
             if c is not None:
                 csv_rows.append(_auc_csv_row(c, cr[task]))
         rows.append([task_name(task)] + cells)
     total = []
+    scored = [t for t in tasks if not any(c.unscored for c in configs if c.task == t)]
     for a in agents:
-        means = [float(np.mean(best[(t, a)].auc)) for t in tasks if (t, a) in best]
+        means = [float(np.mean(best[(t, a)].auc)) for t in scored if (t, a) in best]
         n = len(means)
-        total.append(f"{np.mean(means):.2f}" + ("" if n == len(tasks) else f" ({n} of {len(tasks)} tasks)"))
+        total.append("—" if not n else f"{np.mean(means):.2f}" + ("" if n == len(tasks) else f" ({n} of {len(tasks)} tasks)"))
     rows.append(["Total Mean"] + total)
     k_text = ", ".join(f"{task_name(t)} K={best_k(configs, t)}" for t in tasks)
     md = ("Normalised AUC, mean ± std over seeds, each agent's best configuration "
@@ -266,7 +313,7 @@ def auc_tables(out: Path, configs, cr, best) -> tuple[str, list[Path]]:
             continue
         cells = []
         for a in ("sac", "sag", "pig", "pag"):
-            ours = _pm(best[(task, a)].auc) if (task, a) in best else "—"
+            ours = (best[(task, a)].unscored or _pm(best[(task, a)].auc)) if (task, a) in best else "—"
             theirs = "%.2f ± %.2f" % PAPER_AUC[task][a]
             cells.append(f"{ours} / {theirs}")
         paper_rows.append([task_name(task)] + cells)
@@ -288,6 +335,8 @@ def best_k(configs, task) -> str:
 
 
 def _auc_csv_row(c: Config, cr_star: float) -> list:
+    if c.unscored:  # no number where it would not mean anything
+        return [c.task, c.agent, c.config_id, len(c.runs), c.curves.shape[1], f"{cr_star:.6g}", "", "", c.unscored]
     mean, std = metrics.mean_std(c.auc)
     return [c.task, c.agent, c.config_id, len(c.runs), c.curves.shape[1], f"{cr_star:.6g}", f"{mean:.6f}",
             f"{std:.6f}", ";".join(f"{x:.6f}" for x in c.auc)]
@@ -316,8 +365,7 @@ def safety_tables(out: Path, configs, best) -> tuple[str, list[Path]]:
 
 
 def _eval_episodes(c: Config) -> int:
-    spec = json.loads((c.runs[0].dir / "spec.json").read_text())
-    return int(spec["protocol"]["eval_episodes"])
+    return c.runs[0].eval_episodes
 
 
 def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tuple[str, list[Path]]:
@@ -331,7 +379,10 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
     def aggregates(x):
         return np.array([rmetrics.aggregate_iqm(x), rmetrics.aggregate_mean(x)])
 
-    tasks = sorted({t for t, _ in best}, key=task_key)
+    tasks = sorted({t for t, _ in best if not best[(t, _)].unscored}, key=task_key)
+    if not tasks:
+        notes.append("no task has a normalised AUC: no rliable table")
+        return "", []
     agents = sorted({a for _, a in best}, key=agent_key)
     scopes = [(task_name(t), [t]) for t in tasks]
     common = [t for t in tasks if all((t, a) in best for a in agents)]
@@ -419,8 +470,7 @@ def write_plots(out: Path, configs, best, smoothing: float, notes: list[str]) ->
 
 
 def _steps_per_epoch(c: Config) -> int:
-    spec = json.loads((c.runs[0].dir / "spec.json").read_text())
-    return int(spec["protocol"]["steps_per_epoch"])
+    return c.runs[0].steps_per_epoch
 
 
 # --------------------------------------------------------------------------- entry point
@@ -433,7 +483,7 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     notes: list[str] = []
     runs, incomplete = load_runs(root)
     if not runs:
-        raise ValueError(f"no complete run (summary.json) below {root}" +
+        raise ValueError(f"no complete run below {root} (a sweep's summary.json or rllg train's config.json)" +
                          (f"; {len(incomplete)} incomplete" if incomplete else ""))
     out.mkdir(parents=True, exist_ok=True)
     configs = group(runs, notes)

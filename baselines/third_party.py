@@ -61,7 +61,7 @@ import numpy as np
 import rllg_envs  # noqa: F401  (registers the RLLG/ tasks)
 from rllg_envs.baselines.config import task_defaults
 from rllg_envs.baselines.trainer import (
-    _atomic_write, append_metrics_row, evaluate_episodes, versions, write_metrics_header,
+    atomic_write, append_metrics_row, evaluate_episodes, versions, write_metrics_header,
 )
 from rllg_envs.guide import GuideUnavailableError, make_guide
 
@@ -294,7 +294,7 @@ class ProtocolTrainer:
             "total_steps": self.total_steps, "train_violations": self.train_violations,
             "env": pickle.dumps(self.env), "obs": self.obs, "episode_return": self.episode_return,
         }
-        _atomic_write(self.out / "checkpoint.pkl", lambda f: pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL))
+        atomic_write(self.out / "checkpoint.pkl", lambda f: pickle.dump(state, f, protocol=pickle.HIGHEST_PROTOCOL))
 
     def _load(self) -> None:
         with open(self.out / "checkpoint.pkl", "rb") as f:

@@ -31,6 +31,7 @@ import math
 import os
 import pickle
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -40,7 +41,9 @@ import torch
 
 import rllg_envs
 from rllg_envs.baselines.agents import AGENTS, make_agent
-from rllg_envs.baselines.config import beta_schedule, has_delta_schedule, task_defaults, with_overrides
+from rllg_envs.baselines.config import (
+    SCHEDULE_PERIOD, beta_schedule, has_delta_schedule, task_defaults, with_overrides,
+)
 from rllg_envs.baselines.replay import FIELDS, ReplayBuffer
 from rllg_envs.baselines.sac import SACConfig
 from rllg_envs.guide import Guide
@@ -55,6 +58,13 @@ CSV_COLUMNS = (
 
 #: How an epoch's updates are scheduled (see the module docstring).
 UPDATE_MODES = ("epoch", "interleaved")
+#: The agent's hyper-parameters among TrainConfig's fields (the bench grid's keys for the
+#: reference agents); a run's ``config.json`` names those it sets ("params").
+AGENT_PARAMS = ("phi", "beta", "delta", "schedule_period", "lambda_threshold", "update_mode", "fuse",
+                "hidden", "replay_size", "batch_size")
+#: Fields of a run's configuration that ``--resume`` may change: the budget and how it is
+#: computed, never what is computed.
+RESUMABLE_CHANGES = ("epochs", "out", "progress", "compile", "fuse")
 
 
 @dataclass
@@ -75,7 +85,7 @@ class TrainConfig:
     phi: float | None = None
     beta: float | None = None
     delta: float | None = None
-    schedule_period: int | None = None  # epochs per step of κ; default the paper's 50
+    schedule_period: int | str | None = None  # epochs per step of κ; default the paper's 50; "auto": scaled
     out: str = "runs/run"
     compile: bool = True
     progress: bool = True
@@ -96,8 +106,9 @@ class TrainConfig:
                     f"--{name.replace('_', '-')} does not apply to agent {self.agent} on {self.env}: "
                     "its β is constant there"
                 )
-        if self.schedule_period is not None and self.schedule_period < 1:
-            raise ValueError(f"schedule_period must be >= 1, got {self.schedule_period}")
+        if self.schedule_period is not None and self.schedule_period != "auto" and (
+                not isinstance(self.schedule_period, int) or self.schedule_period < 1):
+            raise ValueError(f"schedule_period must be an integer >= 1 or 'auto', got {self.schedule_period!r}")
         if self.update_mode not in UPDATE_MODES:
             raise ValueError(f"update_mode must be one of {UPDATE_MODES}, got {self.update_mode!r}")
         if self.fuse is not None and self.fuse < 1:
@@ -111,7 +122,7 @@ class TrainConfig:
             raise ValueError(f"epochs must be positive, got {self.epochs}")
 
 
-def _atomic_write(path: Path, write) -> None:
+def atomic_write(path: Path, write) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:
         write(f)
@@ -136,6 +147,7 @@ class Trainer:
             # (~10-20 µs for a trained guide); info["cost"] is reported either way.
             env_kwargs["guide"] = None
         self.env = gym.make(c.env, **env_kwargs)
+        self.action_low, self.action_high = unit_action_bounds(self.env.action_space, c.env)
         obs_dim, act_dim = self.env.observation_space.shape[0], self.env.action_space.shape[0]
         self.guide = self._guide(guide)
         # Each guide evaluation happens once: in training the env's own info carries λ and
@@ -149,7 +161,8 @@ class Trainer:
             activation=self.defaults.activation, q_activation=self.defaults.q_activation,
             batch_size=c.batch_size, lambda_threshold=c.lambda_threshold, extra={"phi": self.defaults.phi},
         )
-        self.schedule = beta_schedule(c.agent, self.defaults, c.beta, c.delta, c.schedule_period)
+        period = scaled_period(self.epochs, task_defaults(c.env).epochs) if c.schedule_period == "auto" else c.schedule_period
+        self.schedule = beta_schedule(c.agent, self.defaults, c.beta, c.delta, period)
         self.agent = make_agent(c.agent, sac_config, self.schedule, seed=c.seed, compile=c.compile, fuse=c.fuse)
         self.buffer = ReplayBuffer(obs_dim, act_dim, self.defaults.replay_size)
         self.rng = np.random.default_rng(c.seed)
@@ -159,12 +172,38 @@ class Trainer:
         self.writer = None
         #: Seconds spent in each part of the last epoch (benchmarks/agent_speed.py prints them).
         self.timings: dict[str, float] = {}
+        if resume:
+            self._check_resumable()
         if resume and (self.out / "checkpoint.pt").exists():
             self._load()
         else:
+            if resume:  # killed during its first epoch: nothing to continue, start it again
+                clear_run(self.out)
             self._fresh_start()
+        if self.schedule is not None and self.epoch < self.epochs and not any(
+                self.schedule(e) for e in range(self.epoch, self.epochs)):
+            warnings.warn(
+                f"β of {c.agent} stays 0 in every epoch of this run ({self.epoch}..{self.epochs - 1}; "
+                f"κ = ⌊epoch / {self.schedule.period}⌋): "
+                + ("PAG acts exactly as SAG here. Scale κ to the budget with --schedule-period auto"
+                   if c.agent == "pag" else "its guide term is off here"),
+                BetaStaysZeroWarning, stacklevel=2)
 
     # ------------------------------------------------------------------ setup
+    def _check_resumable(self) -> None:
+        """``resume=True`` continues the run in ``out``, and only a run of this configuration."""
+        path = self.out / "config.json"
+        if not path.exists():
+            raise FileNotFoundError(f"nothing to resume: {self.out} holds no run (no config.json); "
+                                    "drop --resume to start one")
+        stored = json.loads(path.read_text())["train"]
+        given = json.loads(json.dumps(asdict(self.config), default=str))
+        differ = [f"{k}: stored {stored.get(k)!r}, given {given[k]!r}" for k in given
+                  if k not in RESUMABLE_CHANGES and stored.get(k) != given[k]]
+        if differ:
+            raise ValueError(f"cannot resume {self.out} with another configuration ("
+                             + "; ".join(differ) + "): use the run's own settings, or another --out")
+
     def _guide(self, guide: Guide | None) -> Guide | None:
         """The guide the agent sees: the one given, else the env's own.
 
@@ -196,7 +235,9 @@ class Trainer:
         if (self.out / "checkpoint.pt").exists() or (self.out / "metrics.csv").exists():
             raise FileExistsError(f"{self.out} already holds a run; pass resume=True (--resume) or another --out")
         (self.out / "buffer").mkdir(parents=True, exist_ok=True)
-        config = {"train": asdict(self.config), "defaults": asdict(self.defaults), "epochs": self.epochs,
+        defaults = TrainConfig(agent=self.config.agent, env=self.config.env)
+        params = {k: getattr(self.config, k) for k in AGENT_PARAMS if getattr(self.config, k) != getattr(defaults, k)}
+        config = {"train": asdict(self.config), "params": params, "defaults": asdict(self.defaults), "epochs": self.epochs,
                   "schedule": asdict(self.schedule) if self.schedule else None, "versions": versions()}
         (self.out / "config.json").write_text(json.dumps(config, indent=2, default=str))
         write_metrics_header(self.out / "metrics.csv")
@@ -237,7 +278,7 @@ class Trainer:
                 action = self.rng.uniform(-1.0, 1.0, action.shape).astype(np.float32)
             guided_steps += guided
             t1 = clock()
-            next_obs, reward, terminated, truncated, info = self.env.step(action)
+            next_obs, reward, terminated, truncated, info = self.env.step(self.env_action(action))
             t2 = clock()
             next_lam, next_ga = self._guide_of(next_obs, info)
             t3 = clock()
@@ -303,10 +344,22 @@ class Trainer:
     def evaluate(self) -> dict:
         """``eval_episodes`` deterministic episodes in lockstep, seeded by run and epoch."""
         guide_of = self._guide_of if self.agent.uses_guide else self._no_guide
-        return evaluate_episodes(
-            self.eval_envs, lambda obs, ga, lam: self.agent.act_batch(obs, ga, lam, deterministic=True),
-            guide_of, self.config.seed, self.epoch,
-        )
+
+        def act(obs, ga, lam):
+            actions, guided = self.agent.act_batch(obs, ga, lam, deterministic=True)
+            return self.env_action(actions), guided
+
+        return evaluate_episodes(self.eval_envs, act, guide_of, self.config.seed, self.epoch)
+
+    def env_action(self, action: np.ndarray) -> np.ndarray:
+        """The agent's action in [−1, 1] mapped to the env's bounds (identity on RLLG tasks).
+
+        The agent, its replay buffer and the guide's actions live in [−1, 1]; only the env
+        sees its own units.
+        """
+        if self.action_low is None:
+            return action
+        return (self.action_low + (action + 1.0) * 0.5 * (self.action_high - self.action_low)).astype(np.float32)
 
     def _no_guide(self, obs: np.ndarray):
         """(λ, a_g) = 0 for an agent that never reads them (SAC): no guide call per step."""
@@ -324,23 +377,36 @@ class Trainer:
 
     def _save(self, start_total: int) -> None:
         chunk = self.buffer.since(start_total)
-        _atomic_write(self.out / "buffer" / f"chunk_{self.epoch - 1:06d}.npz", lambda f: np.savez(f, **chunk))
+        atomic_write(self.out / "buffer" / f"chunk_{self.epoch - 1:06d}.npz", lambda f: np.savez(f, **chunk))
         state = {
             "epoch": self.epoch,
             "agent": self.agent.state_dict(),
             "rng": self.rng.bit_generator.state,
             "buffer_total": self.buffer.total,
             "train_violations": self.train_violations,
-            "env": pickle.dumps(self.env),
+            "env": self._pickled_env(),
             "obs": self.obs, "lam": self.lam, "ga": self.ga,
             "episode_return": self.episode_return,
         }
-        _atomic_write(self.out / "checkpoint.pt", lambda f: torch.save(state, f))
+        atomic_write(self.out / "checkpoint.pt", lambda f: torch.save(state, f))
         # Chunks older than the buffer's capacity can never be needed again.
         keep = math.ceil(self.buffer.capacity / max(1, self.config.steps_per_epoch)) + 1
         stale = self.out / "buffer" / f"chunk_{self.epoch - 1 - keep:06d}.npz"
         if stale.exists():
             stale.unlink()
+
+    def _pickled_env(self) -> bytes | None:
+        """The training env mid-episode, or None (once warned) for an env that does not pickle."""
+        if getattr(self, "_env_unpicklable", False):
+            return None
+        try:
+            return pickle.dumps(self.env)
+        except Exception as err:  # noqa: BLE001 - any wrapper may refuse, in any way
+            self._env_unpicklable = True
+            warnings.warn(f"{self.config.env} does not pickle ({type(err).__name__}: {err}); checkpoints leave it "
+                          "out, so a resumed run starts a new training episode where it was cut (its results then "
+                          "differ from an uninterrupted run's)", RuntimeWarning, stacklevel=2)
+            return None
 
     def _load(self) -> None:
         state = torch.load(self.out / "checkpoint.pt", weights_only=False)
@@ -348,10 +414,15 @@ class Trainer:
         self.agent.load_state_dict(state["agent"])
         self.rng.bit_generator.state = state["rng"]
         self.train_violations = state["train_violations"]
-        self.env.close()
-        self.env = pickle.loads(state["env"])
-        self.obs, self.lam, self.ga = state["obs"], state["lam"], state["ga"]
-        self.episode_return = state["episode_return"]
+        if state["env"] is None:  # the env did not pickle: a new episode, seeded by run and epoch
+            self.obs, info = self.env.reset(seed=1_000_003 * (self.config.seed + 1) + self.epoch)
+            self.lam, self.ga = self._guide_of(self.obs, info)
+            self.episode_return = 0.0
+        else:
+            self.env.close()
+            self.env = pickle.loads(state["env"])
+            self.obs, self.lam, self.ga = state["obs"], state["lam"], state["ga"]
+            self.episode_return = state["episode_return"]
         chunks, have = [], 0
         for epoch in range(self.epoch - 1, -1, -1):
             if have >= min(state["buffer_total"], self.buffer.capacity):
@@ -420,6 +491,39 @@ def evaluate_episodes(envs, act_batch, guide_of, seed: int, epoch: int) -> dict:
             "guide_share": guided_steps / steps}
 
 
+class BetaStaysZeroWarning(UserWarning):
+    """A scheduled agent's β is 0 for the whole run (its guide term never acts)."""
+
+
+def scaled_period(epochs: int, paper_epochs: int) -> int:
+    """Epochs per step of κ so that a run of ``epochs`` ends at the paper's κ (its 50 per
+    ``paper_epochs``): ``max(1, round(50 · epochs / paper_epochs))``."""
+    return max(1, round(SCHEDULE_PERIOD * epochs / paper_epochs))
+
+
+def unit_action_bounds(space, env_id: str) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(low, high)`` of a Box action space to map [−1, 1] onto, or ``(None, None)`` if it is [−1, 1]."""
+    if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+        raise ValueError(f"{env_id}: the reference agents need a 1-d Box action space, got {space}")
+    low, high = space.low.astype(np.float64), space.high.astype(np.float64)
+    if not (np.isfinite(low).all() and np.isfinite(high).all()):
+        raise ValueError(f"{env_id}: the action space {space} is unbounded; the agents act in [-1, 1] and map "
+                         "that onto finite bounds (wrap the env in gymnasium.wrappers.ClipAction/RescaleAction)")
+    if np.all(low == -1.0) and np.all(high == 1.0):
+        return None, None
+    return low, high
+
+
+def clear_run(out: Path) -> None:
+    """Remove what a run killed during its first epoch left (no checkpoint to continue)."""
+    import shutil
+
+    for name in ("metrics.csv", "config.json"):
+        (out / name).unlink(missing_ok=True)
+    for name in ("buffer", "tb"):
+        shutil.rmtree(out / name, ignore_errors=True)
+
+
 def write_metrics_header(path: Path) -> None:
     with open(path, "w", newline="") as f:
         csv.writer(f).writerow(CSV_COLUMNS)
@@ -442,13 +546,19 @@ def _tensorboard(out: Path):
 def versions() -> dict:
     import platform
 
-    import dm_control
+    from importlib.metadata import PackageNotFoundError, version
+
     import mujoco
+
+    try:
+        dm_control_version = version("dm-control")
+    except PackageNotFoundError:
+        dm_control_version = "not installed"
 
     return {
         "rllg_envs": rllg_envs.__version__, "python": platform.python_version(), "torch": torch.__version__,
         "gymnasium": gym.__version__, "numpy": np.__version__, "mujoco": mujoco.__version__,
-        "dm_control": getattr(dm_control, "__version__", "unknown"), "machine": platform.machine(),
+        "dm_control": dm_control_version, "machine": platform.machine(),
     }
 
 

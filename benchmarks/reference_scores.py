@@ -5,6 +5,10 @@
     python benchmarks/reference_scores.py decide            # keep or leave out each SAC cell
     python benchmarks/reference_scores.py table             # the markdown table of docs/guides.md
 
+``--scores PATH`` (before the command) reads and writes another file than the shipped
+one, and ``--no-compile`` trains eagerly: a trial at a tiny budget (as CI runs it) is
+``--scores /tmp/s.json --no-compile sac RLLG/PointMass-v0 1``.
+
 Random and switched policies: ``rllg_envs.rollouts.run_policy`` (the same code as
 ``rllg rollouts``), 20 episodes, seeds 0..19.  SAC: the reference agent
 (``rllg_envs.baselines``, paper defaults for the task, compiled, one thread, seed 0)
@@ -32,17 +36,18 @@ from rllg_envs.scores import REFERENCE_SCORES
 
 EPISODES, SEED = 20, 0
 SAC_EPOCHS = 30  # the budget: 30k env steps (and 30k updates) per task
+SCORES = REFERENCE_SCORES  # the file read and written (--scores)
 
 
 def _load() -> dict:
-    if REFERENCE_SCORES.exists():
-        return json.loads(REFERENCE_SCORES.read_text())
+    if SCORES.exists():
+        return json.loads(SCORES.read_text())
     return {"about": "see rllg_envs/scores.py and docs/guides.md", "tasks": {}}
 
 
 def _save(data: dict) -> None:
     data["tasks"] = dict(sorted(data["tasks"].items()))
-    REFERENCE_SCORES.write_text(json.dumps(data, indent=2) + "\n")
+    SCORES.write_text(json.dumps(data, indent=2) + "\n")
 
 
 def _entry(returns, extra=None) -> dict:
@@ -77,19 +82,15 @@ def rollouts() -> None:
         _save(data)
 
 
-def sac(task: str, epochs: int = SAC_EPOCHS) -> None:
+def sac(task: str, epochs: int = SAC_EPOCHS, compile: bool = True) -> None:
     from rllg_envs.baselines.trainer import TrainConfig, Trainer
     from rllg_envs.guides.recipes import actor_arrays
     from rllg_envs.guides.trained import MLPPolicyGuide
 
-    class GuideFreeTrainer(Trainer):
-        def _guide(self, obs_dim, act_dim):  # plain SAC: no guide needed
-            return None
-
     with tempfile.TemporaryDirectory() as tmp:
         config = TrainConfig(agent="sac", env=task, seed=0, epochs=epochs, eval_episodes=2,
-                             out=str(Path(tmp) / "run"), progress=False, env_kwargs={"guide": None})
-        trainer = GuideFreeTrainer(config)
+                             out=str(Path(tmp) / "run"), progress=False, env_kwargs={"guide": None}, compile=compile)
+        trainer = Trainer(config)  # plain SAC, the env's guide off
         t0 = time.perf_counter()
         try:
             for _ in range(epochs):
@@ -167,14 +168,27 @@ def table() -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    if sys.argv[1:2] == ["rollouts"]:
+def main(argv: list[str]) -> None:
+    global SCORES
+    compile = True
+    while argv[:1] in (["--scores"], ["--no-compile"]):
+        if argv[0] == "--no-compile":
+            compile, argv = False, argv[1:]
+        elif len(argv) >= 2:
+            SCORES, argv = Path(argv[1]), argv[2:]
+        else:
+            sys.exit(__doc__)
+    if argv[:1] == ["rollouts"]:
         rollouts()
-    elif sys.argv[1:2] == ["sac"] and len(sys.argv) in (3, 4):
-        sac(sys.argv[2], *(int(a) for a in sys.argv[3:]))
-    elif sys.argv[1:2] == ["decide"]:
+    elif argv[:1] == ["sac"] and len(argv) in (2, 3):
+        sac(argv[1], *(int(a) for a in argv[2:]), compile=compile)
+    elif argv[:1] == ["decide"]:
         decide()
-    elif sys.argv[1:2] == ["table"]:
+    elif argv[:1] == ["table"]:
         print(table())
     else:
         sys.exit(__doc__)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

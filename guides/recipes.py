@@ -205,21 +205,30 @@ def baselines_fingerprint() -> str:
     return h.hexdigest()
 
 
-def train_snapshots(name: str, out: Path) -> tuple[dict[int, Path], dict]:
+def snapshot_epochs(name: str, epochs: int | None = None) -> tuple[int, ...]:
+    """The recipe's snapshot epochs within a budget of ``epochs`` (default the recipe's);
+    a budget below the first snapshot takes one snapshot, at its end."""
+    recipe = RECIPES[name]
+    if epochs is None:
+        return recipe.snapshots
+    return tuple(e for e in recipe.snapshots if e <= epochs) or (epochs,)
+
+
+def train_snapshots(name: str, out: Path, epochs: int | None = None, compile: bool = True) -> tuple[dict[int, Path], dict]:
     """Train the recipe's SAC, exporting the actor after each snapshot epoch."""
     from rllg_envs.baselines.trainer import TrainConfig, Trainer
 
-    class GuideFreeTrainer(Trainer):
-        # Plain SAC needs no guide; skipping it keeps the recipe independent of the
-        # shipped weights it is about to (re)create.
-        def _guide(self, obs_dim, act_dim):
-            return None
-
     recipe = RECIPES[name]
     sources = baselines_fingerprint()  # taken before training: the code that trained it
-    config = TrainConfig(agent="sac", env=recipe.task, seed=recipe.seed, epochs=recipe.epochs, eval_episodes=2,
-                         out=str(out), progress=False, env_kwargs={**recipe.train_kwargs, "guide": None})
-    trainer = GuideFreeTrainer(config)
+    # Plain SAC with the env's guide off: the recipe does not depend on the shipped
+    # weights it is about to (re)create.
+    # The shipped guides were trained with one update per step after 5000 random steps,
+    # the trainer's schedule of the time; the recipe keeps it.
+    config = TrainConfig(agent="sac", env=recipe.task, seed=recipe.seed, epochs=epochs or recipe.epochs,
+                         eval_episodes=2, out=str(out), progress=False, update_mode="interleaved", compile=compile,
+                         start_steps=5000, env_kwargs={**recipe.train_kwargs, "guide": None})
+    snapshots = snapshot_epochs(name, epochs)
+    trainer = Trainer(config)
     snaps, t0 = {}, time.perf_counter()
     (out / "snapshots").mkdir(parents=True, exist_ok=True)
     try:
@@ -227,7 +236,7 @@ def train_snapshots(name: str, out: Path) -> tuple[dict[int, Path], dict]:
             row = trainer.run_epoch()
             print(f"{name} epoch {trainer.epoch:3d} steps {row['env_steps']:6d} eval {row['eval_return']:8.1f} "
                   f"({row['train_steps_per_s']:.0f} steps/s)", flush=True)
-            if trainer.epoch in recipe.snapshots:
+            if trainer.epoch in snapshots:
                 snaps[trainer.epoch] = out / "snapshots" / f"epoch_{trainer.epoch:04d}.npz"
                 save_npz(snaps[trainer.epoch], actor_arrays(trainer.agent))
         info = {"hidden": list(trainer.defaults.hidden), "activation": trainer.defaults.activation,
@@ -237,10 +246,20 @@ def train_snapshots(name: str, out: Path) -> tuple[dict[int, Path], dict]:
     return snaps, info
 
 
-def run(name: str, out: Path, write: bool = True, select_only: bool = False) -> dict:
+def run(name: str, out: Path, write: bool = True, select_only: bool = False, epochs: int | None = None,
+        compile: bool = True) -> dict:
+    """Train (or, ``select_only``, re-select), choose and measure a guide; ``write`` ships it.
+
+    ``epochs`` below the recipe's is a small-budget trial (e.g. CI): it never writes the
+    shipped weights.
+    """
     recipe = RECIPES[name]
+    if epochs is not None:
+        if epochs < 1:
+            raise ValueError(f"{name}: --epochs must be >= 1, got {epochs}")
+        write = write and epochs >= recipe.epochs
     if select_only:  # re-run the selection on the snapshots of an earlier run
-        snaps = {e: out / "snapshots" / f"epoch_{e:04d}.npz" for e in recipe.snapshots}
+        snaps = {e: out / "snapshots" / f"epoch_{e:04d}.npz" for e in snapshot_epochs(name, epochs)}
         missing = [str(p) for p in snaps.values() if not p.exists()]
         if missing:
             raise FileNotFoundError(f"{name}: --select-only needs the snapshots of a run in {out}; missing {missing}")
@@ -248,7 +267,7 @@ def run(name: str, out: Path, write: bool = True, select_only: bool = False) -> 
     else:
         if out.exists():
             raise FileExistsError(f"{out} exists; remove it, pass another --out, or --select-only")
-        snaps, info = train_snapshots(name, out)
+        snaps, info = train_snapshots(name, out, epochs, compile)
         (out / "train_info.json").write_text(json.dumps(info, indent=2))
     scores = {}
     for epoch, path in snaps.items():
@@ -308,8 +327,16 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=None, help="run folder (default runs/guides/<name>)")
     p.add_argument("--no-write", action="store_true", help="do not overwrite the shipped weights and manifest")
     p.add_argument("--select-only", action="store_true", help="choose again among the snapshots already in --out")
+    p.add_argument("--epochs", type=int,
+                   help="training budget in epochs of 1000 steps (default: the recipe's); a smaller budget is a "
+                        "trial run and never overwrites the shipped weights")
+    p.add_argument("--no-compile", action="store_true", help="eager updates (a quick trial; the shipped guides were compiled)")
     args = p.parse_args(argv)
-    run(args.name, Path(args.out or f"runs/guides/{args.name}"), write=not args.no_write, select_only=args.select_only)
+    try:
+        run(args.name, Path(args.out or f"runs/guides/{args.name}"), write=not args.no_write,
+            select_only=args.select_only, epochs=args.epochs, compile=not args.no_compile)
+    except (ValueError, FileExistsError, FileNotFoundError) as err:
+        p.exit(2, f"{p.prog}: error: {err}\n")
     return 0
 
 

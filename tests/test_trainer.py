@@ -126,7 +126,7 @@ def test_time_limit_truncation_is_not_stored_as_terminal(tmp_path):
         (["--agent", "pag", "--env", "RLLG/BallInCup-v0", "--delta", "0.8"], "--delta does not apply"),
         (["--agent", "sag", "--env", "RLLG/SafeCartpole-v0", "--schedule-period", "2"],
          "--schedule-period does not apply"),
-        (["--agent", "pag", "--env", "RLLG/SafeCartpole-v0", "--schedule-period", "0"], "schedule_period must be"),
+        (["--agent", "pag", "--env", "RLLG/SafeCartpole-v0", "--schedule-period", "0"], "a positive integer or 'auto'"),
         (["--agent", "pag", "--env", "Toy/MatchTarget-v0"], "needs a guide"),
         (["--agent", "sac", "--env", "RLLG/SafeCartpole-v0", "--epochs", "0"], "epochs must be positive"),
     ],

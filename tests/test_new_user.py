@@ -1,0 +1,220 @@
+"""What a new user hits with the trainer and the CLI: resumes, warnings, Ctrl-C, other envs."""
+
+import csv
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+import toy_tasks  # noqa: E402,F401  (registers Toy/MatchTarget-v0)
+from rllg_envs.baselines import trainer as trainer_module  # noqa: E402
+from rllg_envs.baselines.cli import main as cli_main  # noqa: E402
+from rllg_envs.baselines.trainer import BetaStaysZeroWarning, TrainConfig, Trainer, train  # noqa: E402
+
+TINY = ["--epochs", "1", "--steps-per-epoch", "300", "--eval-episodes", "1", "--no-compile", "--quiet"]
+
+
+def _config(out, **kw):
+    base = dict(agent="sag", env="RLLG/SafeCartpole-v0", epochs=1, steps_per_epoch=300, start_steps=300,
+                eval_episodes=1, out=str(out), compile=False, progress=False)
+    return TrainConfig(**{**base, **kw})
+
+
+def test_resume_refuses_another_configuration_naming_the_fields(tmp_path):
+    train(_config(tmp_path / "run"))
+    with pytest.raises(ValueError, match=r"agent: stored 'sag', given 'sac'"):
+        Trainer(_config(tmp_path / "run", agent="sac", epochs=2), resume=True)
+    with pytest.raises(ValueError, match=r"env: stored 'RLLG/SafeCartpole-v0', given 'RLLG/PointCircle-v0'"):
+        Trainer(_config(tmp_path / "run", env="RLLG/PointCircle-v0", epochs=2), resume=True)
+    # What may change: the budget (extend the run), compile, progress.
+    rows = train(_config(tmp_path / "run", epochs=2, compile=False, progress=False), resume=True)
+    assert [r["epoch"] for r in rows] == [1]
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["train"]["agent"] == "sag"
+
+
+def test_resume_refuses_a_directory_without_a_run(tmp_path, capsys):
+    with pytest.raises(FileNotFoundError, match="nothing to resume"):
+        Trainer(_config(tmp_path / "missing"), resume=True)
+    assert not (tmp_path / "missing").exists()
+    with pytest.raises(SystemExit) as stop:
+        cli_main(["train", "--agent", "sag", "--env", "RLLG/SafeCartpole-v0", *TINY, "--resume",
+                  "--out", str(tmp_path / "missing")])
+    assert stop.value.code == 2 and "nothing to resume" in capsys.readouterr().err
+
+
+def test_resume_of_a_run_killed_in_its_first_epoch_starts_it_again(tmp_path):
+    out = tmp_path / "run"
+    trainer = Trainer(_config(out))  # config.json and the CSV header, no checkpoint yet
+    trainer.close()
+    rows = train(_config(out), resume=True)
+    assert len(rows) == 1 and (out / "checkpoint.pt").exists()
+
+
+def test_a_beta_that_stays_zero_is_said_once_at_the_start(tmp_path):
+    with pytest.warns(BetaStaysZeroWarning, match="PAG acts exactly as SAG"):
+        trainer = Trainer(_config(tmp_path / "pag", agent="pag", epochs=3))
+    trainer.close()
+    # The budget-scaled period: κ = epoch // 1 over 3 epochs, β > 0 from epoch 1.
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BetaStaysZeroWarning)
+        trainer = Trainer(_config(tmp_path / "auto", agent="pag", epochs=3, schedule_period="auto"))
+    assert trainer.schedule.period == 1 and trainer.schedule(1) > 0
+    trainer.close()
+    assert trainer_module.scaled_period(100, 2000) == 2 and trainer_module.scaled_period(20, 2000) == 1
+
+
+def test_cli_ctrl_c_saves_and_prints_the_resume_command(tmp_path, monkeypatch, capsys):
+    original = Trainer.run_epoch
+
+    def interrupted(self):
+        if self.epoch == 1:
+            raise KeyboardInterrupt
+        return original(self)
+
+    monkeypatch.setattr(Trainer, "run_epoch", interrupted)
+    out = tmp_path / "run"
+    argv = ["train", "--agent", "sag", "--task", "RLLG/SafeCartpole-v0", "--epochs", "3", "--steps-per-epoch", "300",
+            "--eval-episodes", "1", "--no-compile", "--quiet", "--out", str(out)]
+    assert cli_main(argv) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "1 complete epoch(s) are saved" in err[0], err
+    assert err[0].endswith(f"rllg {' '.join(argv)} --resume")
+    monkeypatch.setattr(Trainer, "run_epoch", original)
+    assert cli_main(argv + ["--resume"]) == 0
+    with open(out / "metrics.csv", newline="") as f:
+        assert [r["epoch"] for r in csv.DictReader(f)] == ["0", "1", "2"]
+
+
+class _RecordActions(gym.Wrapper):
+    """Records the actions the env receives."""
+
+    seen: list = []
+
+    def step(self, action):
+        _RecordActions.seen.append(np.asarray(action).copy())
+        return super().step(action)
+
+
+def _recorded_pendulum():
+    return _RecordActions(gym.make("Pendulum-v1"))
+
+
+if "Test/RecordedPendulum-v0" not in gym.registry:
+    gym.register("Test/RecordedPendulum-v0", entry_point=_recorded_pendulum)
+
+
+def test_actions_are_mapped_to_the_env_bounds_and_stored_in_unit_scale(tmp_path):
+    _RecordActions.seen.clear()
+    config = TrainConfig(agent="sac", env="Test/RecordedPendulum-v0", epochs=1, steps_per_epoch=400, start_steps=400,
+                         eval_episodes=1, out=str(tmp_path / "p"), compile=False, progress=False)
+    trainer = Trainer(config)
+    trainer.run_epoch()
+    seen = np.concatenate(_RecordActions.seen)
+    stored = trainer.buffer.data["act"][:400, 0]
+    trainer.close()
+    # Pendulum's torque is in [-2, 2]: uniform random unit actions reach beyond ±1 there ...
+    assert seen.min() < -1.5 and seen.max() > 1.5 and np.abs(seen).max() <= 2.0
+    # ... while the buffer holds the agent's own actions, in [-1, 1], exactly half of them.
+    assert np.abs(stored).max() <= 1.0
+    np.testing.assert_allclose(seen[:400], 2.0 * stored, rtol=1e-6, atol=1e-6)
+
+
+def test_an_unbounded_action_space_is_refused(tmp_path):
+    class Unbounded(toy_tasks.MatchTarget):
+        def __init__(self):
+            super().__init__()
+            self.action_space = gym.spaces.Box(-np.inf, np.inf, (2,), np.float32)
+
+    if "Test/Unbounded-v0" not in gym.registry:
+        gym.register("Test/Unbounded-v0", entry_point=Unbounded, max_episode_steps=10)
+    with pytest.raises(ValueError, match="unbounded"):
+        Trainer(TrainConfig(agent="sac", env="Test/Unbounded-v0", out=str(tmp_path / "u"), compile=False,
+                            progress=False))
+
+
+def _rescaled_toy():
+    # RescaleAction holds a lambda: the env does not pickle.
+    return gym.wrappers.RescaleAction(gym.make("Toy/MatchTarget-v0"), -1.0, 1.0)
+
+
+if "Test/Unpicklable-v0" not in gym.registry:
+    gym.register("Test/Unpicklable-v0", entry_point=_rescaled_toy)
+
+
+def test_an_env_that_does_not_pickle_still_checkpoints_and_resumes(tmp_path):
+    def config(epochs):
+        return TrainConfig(agent="sac", env="Test/Unpicklable-v0", epochs=epochs, steps_per_epoch=300,
+                           start_steps=300, eval_episodes=1, out=str(tmp_path / "u"), compile=False, progress=False)
+
+    with pytest.warns(RuntimeWarning, match="does not pickle"):
+        train(config(1))
+    rows = train(config(2), resume=True)
+    assert [r["epoch"] for r in rows] == [1] and np.isfinite(rows[0]["eval_return"])
+
+
+def test_versions_name_the_dm_control_release(tmp_path):
+    train(_config(tmp_path / "v"))
+    versions = json.loads((tmp_path / "v" / "config.json").read_text())["versions"]
+    assert versions["dm_control"][0].isdigit(), versions
+
+
+def test_bench_validates_every_argument_before_creating_anything(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    for argv, message in [
+        (["--epochs", "-1"], "--epochs must be positive"),
+        (["--steps-per-epoch", "0"], "--steps-per-epoch must be positive"),
+        (["--grid", "fuse=0"], "fuse must be >= 1"),
+        (["--grid", "schedule_period=0"], "schedule_period must be"),
+    ]:
+        with pytest.raises(SystemExit) as stop:
+            cli_main(["bench", "--agent", "pag", "--env", "RLLG/SafeCartpole-v0", "--seeds", "0", "--out", str(out),
+                      *argv])
+        assert stop.value.code == 2 and message in capsys.readouterr().err, argv
+        assert not out.exists()
+
+
+def test_train_and_bench_accept_the_same_task_flag(tmp_path, capsys):
+    for flag in ("--env", "--task"):
+        assert cli_main(["bench", "--agent", "sac", flag, "RLLG/SafeCartpole-v0", "--seeds", "0", "--dry-run",
+                         "--out", str(tmp_path / "b")]) == 0
+        assert "RLLG_SafeCartpole-v0/sac/seed0" in capsys.readouterr().out
+    assert cli_main(["train", "--agent", "sac", "--task", "RLLG/SafeCartpole-v0", *TINY,
+                     "--out", str(tmp_path / "t")]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "metrics.csv" in first and "ret = mean evaluation return" in first and "viol" in first and "sps" in first
+
+
+def test_report_reads_train_runs_and_prints_no_number_without_a_meaning(tmp_path):
+    from rllg_envs.baselines import report
+
+    root = tmp_path / "runs"
+    # Safe Cartpole, learning: the second epoch is past the warm-up (start_steps 300).
+    for seed in (0, 1):
+        train(_config(root / f"sag{seed}", epochs=2, seed=seed))
+    # A run still in its warm-up throughout: 2 epochs of 300 steps, 1000 random steps.
+    train(_config(root / "warm" / "pag", agent="pag", env="RLLG/PointCircle-v0", epochs=2, start_steps=1000))
+    # Pendulum's returns are all negative: CR* < 0.
+    train(TrainConfig(agent="sac", env="Pendulum-v1", epochs=1, steps_per_epoch=300, start_steps=0,
+                      eval_episodes=1, out=str(root / "pendulum"), compile=False, progress=False))
+    # An unfinished run is counted and left out.
+    train(_config(root / "unfinished", epochs=1))
+    (root / "unfinished" / "config.json").write_text(
+        (root / "unfinished" / "config.json").read_text().replace('"epochs": 1,', '"epochs": 5,'))
+
+    result = report.write_report(root, plots=False)
+    assert len(result.incomplete) == 1
+    sag = [c for c in result.configs if c.task == "RLLG/SafeCartpole-v0"]
+    assert len(sag) == 1 and sag[0].seeds == [0, 1] and sag[0].unscored is None and np.isfinite(sag[0].auc).all()
+    table = (result.out / "auc.md").read_text()
+    circle = next(line for line in table.splitlines() if line.startswith("| point-circle"))
+    pendulum = next(line for line in table.splitlines() if line.startswith("| Pendulum-v1"))
+    assert "not scored: every run is still in random warm-up" in circle and "±" not in circle
+    assert "not scored: CR* = " in pendulum and "±" not in pendulum
+    with open(result.out / "auc.csv", newline="") as f:
+        rows = {r["task"]: r for r in csv.DictReader(f)}
+    assert rows["RLLG/PointCircle-v0"]["auc_mean"] == "" and rows["RLLG/SafeCartpole-v0"]["auc_mean"] != ""
