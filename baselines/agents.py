@@ -9,7 +9,14 @@ naive-sag     a_g where λ ≥ λ⁻        π_θ                            —
 pig           π_θ                     π_θ                            −β·λ·log π_θ(a_g|s) in the actor loss
 rg            π_θ                     π_θ                            r + β·λ·log π_θ(a_g|s)
 pag           a_g + β·ξ where λ ≥ λ⁻  the PAG policy (current ξ)     ξ network, own temperature
+jsrl          a_g for the first h     π_θ                            h lowered by stages (curriculum)
+              steps of an episode,
+              then π_θ
+residual      clip(a_g + s·r, −1, 1)  clip(a_g' + s·r', −1, 1)       r ~ π_θ starts near 0
 ============  ======================  =============================  =====================
+
+JSRL (Uchendu et al., ICML 2023) and residual policy learning (Silver et al., 2018;
+Johannink et al., 2019) are baselines from outside the paper, on the same core.
 
 λ and a_g come only from the public guide interface, evaluated on observations and
 stored in the replay buffer (see ``replay.py``).  β follows the paper's schedules
@@ -50,7 +57,7 @@ class _Switching:
     def guide_actions(self, obs, guide_action, deterministic):
         return guide_action
 
-    def act_batch(self, obs, guide_action, lam, deterministic):
+    def act_batch(self, obs, guide_action, lam, deterministic, episode_step=None):
         guided = lam >= self.config.lambda_threshold
         if guided.all():
             return self.guide_actions(obs, guide_action, deterministic), guided
@@ -174,7 +181,102 @@ class PAG(_Switching, _Scheduled, SAC):
         return np.clip(guide_action + self.beta * xi, -1.0, 1.0).astype(np.float32)
 
 
-AGENTS = {cls.name: cls for cls in (SAC, SAG, NaiveSAG, PIG, PAG, RG)}
+class JSRL(SAC):
+    """Jump-Start RL (Uchendu et al., ICML 2023): the guide acts for the first h steps of an
+    episode, π_θ afterwards, whatever λ says; the critic target uses π_θ (plain SAC).
+
+    h follows the paper's curriculum: H (the horizon the guide needs: the episode's time
+    limit) split into ``stages``; h = H·(1 − i/stages) at stage i.  After an evaluation of
+    the combined policy at the current h, the stage advances when its return is within
+    ``tolerance``·|best| of the best return seen so far.  With ``random_switch`` (the
+    paper's JSRL-Random), each training episode hands over at a step drawn uniformly from
+    [0, h]; evaluation hands over at h.
+    """
+
+    name = "jsrl"
+    uses_guide = True
+
+    def __init__(self, config: SACConfig, seed: int = 0, compile: bool = True, fuse: int | None = None):
+        extra = config.extra
+        self.horizon = int(extra.get("horizon", 1000))
+        self.stages = int(extra.get("jsrl_stages", 10))
+        self.tolerance = float(extra.get("jsrl_tolerance", 0.05))
+        self.random_switch = bool(extra.get("jsrl_random", False))
+        if self.horizon < 1 or self.stages < 1 or not self.tolerance >= 0:
+            raise ValueError(f"JSRL: horizon and stages must be >= 1 and tolerance >= 0, got {self.horizon}, "
+                             f"{self.stages}, {self.tolerance}")
+        super().__init__(config, seed, compile, fuse)
+        self.stage, self.best, self._switch_at = 0, -math.inf, self.horizon
+
+    @property
+    def h(self) -> int:
+        """Steps the guide acts at the start of an episode, at the current stage."""
+        return round(self.horizon * (1.0 - self.stage / self.stages))
+
+    def act_batch(self, obs, guide_action, lam, deterministic, episode_step=None):
+        steps = np.zeros(len(obs), dtype=np.int64) if episode_step is None else np.asarray(episode_step)
+        if deterministic or not self.random_switch:
+            switch = np.full(len(obs), self.h)
+        else:  # one training episode at a time: draw its hand-over step at its first step
+            if len(obs) == 1 and steps[0] == 0:
+                self._switch_at = int(torch.randint(0, self.h + 1, (), generator=self.generator))
+            switch = np.full(len(obs), self._switch_at)
+        guided = steps < switch
+        if guided.all():
+            return guide_action.astype(np.float32), guided
+        actions = self._policy_actions(obs, deterministic)
+        actions[guided] = guide_action[guided]
+        return actions, guided
+
+    def after_evaluation(self, eval_return: float) -> None:
+        self.best = max(self.best, eval_return)
+        if self.stage < self.stages and eval_return >= self.best - self.tolerance * abs(self.best):
+            self.stage += 1
+
+    def extra_state(self) -> dict:
+        return {"stage": self.stage, "best": self.best, "switch_at": self._switch_at}
+
+    def load_extra_state(self, state: dict) -> None:
+        self.stage, self.best, self._switch_at = state["stage"], state["best"], state["switch_at"]
+
+
+class Residual(SAC):
+    """Residual policy learning (Silver et al., 2018; Johannink et al., 2019): the env gets
+    ``clip(a_g(s) + s·r, −1, 1)`` everywhere, r ~ π_θ(s) in [−1, 1], ``s`` the residual
+    scale; the critic learns on that executed action, the target uses the same
+    composition at s'.  π_θ starts near zero output: its last layer is initialised at 1/100
+    of PyTorch's default and its log σ bias at log 0.1, so at first |r| ≲ 0.1 and the agent
+    acts almost as the guide.  It is never the pure guide.
+    """
+
+    name = "residual"
+    uses_guide = True
+
+    def __init__(self, config: SACConfig, seed: int = 0, compile: bool = True, fuse: int | None = None):
+        self.scale = float(config.extra.get("residual_scale", 1.0))
+        if not self.scale > 0:
+            raise ValueError(f"residual: the scale must be positive, got {self.scale}")
+        super().__init__(config, seed, compile, fuse)
+        last = self.depth - 1
+        a = config.act_dim
+        self.params[f"piw{last}"] = self.params[f"piw{last}"] * 0.01
+        bias = self.params[f"pib{last}"] * 0.01
+        bias[a:] = math.log(0.1)  # log σ: a narrow residual at first
+        self.params[f"pib{last}"] = bias
+
+    def executed_action(self, sample, guide_action):
+        return (guide_action + self.scale * sample).clamp(-1.0, 1.0)
+
+    def act_batch(self, obs, guide_action, lam, deterministic, episode_step=None):
+        residual = self._policy_actions(obs, deterministic)
+        return np.clip(guide_action + self.scale * residual, -1.0, 1.0).astype(np.float32), np.zeros(len(obs), bool)
+
+    def warmup_action(self, guide_action, rng):
+        residual = rng.uniform(-1.0, 1.0, guide_action.shape)
+        return np.clip(guide_action + self.scale * residual, -1.0, 1.0).astype(np.float32)
+
+
+AGENTS = {cls.name: cls for cls in (SAC, SAG, NaiveSAG, PIG, PAG, RG, JSRL, Residual)}
 #: Agents whose β follows a schedule (and so accept --beta / --delta).
 SCHEDULED = {"pig", "pag", "rg"}
 

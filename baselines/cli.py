@@ -18,7 +18,7 @@ from rllg_envs import GuideUnavailableError, UnknownGuideError, UnknownTaskError
 USAGE_ERRORS: tuple[type[Exception], ...] = (
     UnknownTaskError, UnknownGuideError, GuideUnavailableError, ValueError, FileExistsError, FileNotFoundError,
 )
-AGENT_NAMES = ("sac", "sag", "naive-sag", "pig", "pag", "rg")
+AGENT_NAMES = ("sac", "sag", "naive-sag", "pig", "pag", "rg", "jsrl", "residual")
 
 
 def _rollouts(args) -> int:
@@ -66,7 +66,8 @@ def _train(args) -> int:
         eval_episodes=args.eval_episodes, start_steps=args.start_steps, hidden=args.hidden,
         replay_size=args.replay_size, phi=args.phi, beta=args.beta, delta=args.delta,
         schedule_period=period if period in (None, "auto") else int(period), update_mode=args.update_mode,
-        fuse=args.fuse, out=out, compile=not args.no_compile, progress=not args.quiet,
+        fuse=args.fuse, jsrl_stages=args.jsrl_stages, jsrl_tolerance=args.jsrl_tolerance, jsrl_random=args.jsrl_random,
+        residual_scale=args.residual_scale, out=out, compile=not args.no_compile, progress=not args.quiet,
     )
     print(f"{args.agent} on {args.env}, seed {args.seed}: one row per epoch in {out}/metrics.csv "
           "(progress: ret = mean evaluation return, viol = training safety violations so far, "
@@ -183,6 +184,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="epochs per step of κ = ⌊epoch / period⌋ in the β schedule (default 50, the paper's period); "
                         "auto: scaled to this run's budget so κ ends where the paper's does, "
                         "max(1, round(50 × epochs / the paper's epochs for the task))")
+    p.add_argument("--jsrl-stages", type=int, help="JSRL: curriculum stages from h = H (the time limit) to 0 (default 10)")
+    p.add_argument("--jsrl-tolerance", type=float,
+                   help="JSRL: lower h when the evaluation return is within this share of the best so far (default 0.05)")
+    p.add_argument("--jsrl-random", action="store_true",
+                   help="JSRL-Random: each training episode hands over at a step drawn uniformly from [0, h]")
+    p.add_argument("--residual-scale", type=float,
+                   help="residual: the executed action is clip(a_g + scale·r, −1, 1), r ~ π_θ in [−1, 1] (default 1)")
     p.add_argument("--out", help="run directory (default runs/<task>/<agent>/seed<N>)")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in --out; the other flags must repeat the run's own settings (a "

@@ -29,6 +29,10 @@ class TaskDefaults:
     beta_pig: float = 1.0
     beta_rg: float = 0.1
     delta: float = 0.8
+    # The literature baselines (not in the paper); their source papers tune these.
+    jsrl_stages: int = 10  # JSRL: curriculum stages from h = H down to 0
+    jsrl_tolerance: float = 0.05  # JSRL: advance when the return is within this share of the best
+    residual_scale: float = 1.0  # residual RL: the executed action is clip(a_g + scale·r)
 
 
 TASK_DEFAULTS: dict[str, TaskDefaults] = {

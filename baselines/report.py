@@ -44,7 +44,8 @@ import numpy as np
 from rllg_envs.baselines import metrics
 
 #: Display names and order of the reference agents (the paper's table first).
-AGENT_NAMES = {"sac": "SAC", "sag": "SAG", "pig": "PIG", "pag": "PAG", "naive-sag": "naive SAG", "rg": "RG"}
+AGENT_NAMES = {"sac": "SAC", "sag": "SAG", "pig": "PIG", "pag": "PAG", "naive-sag": "naive SAG", "rg": "RG",
+               "jsrl": "JSRL", "residual": "residual"}
 #: The paper's task names and order.
 TASK_NAMES = {
     "RLLG/BallInCup-v0": "ball-in-cup", "RLLG/PointMass-v0": "point-mass", "RLLG/PointFall-v0": "point-fall",

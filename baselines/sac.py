@@ -11,7 +11,11 @@ Hooks a guided agent overrides (all tensor functions of the sampled batch):
 * :meth:`SAC.shaped_reward` — reward shaping;
 * :meth:`SAC.actor_extra_loss` — extra terms of the π_θ loss;
 * :meth:`SAC.extra_update` — updates of the agent's own networks (PAG's ξ);
-* :meth:`SAC.act_batch` — the acting policy (guide switching).
+* :meth:`SAC.executed_action` — the action the env receives for a π_θ sample (the
+  residual agent adds the guide's);
+* :meth:`SAC.act_batch` — the acting policy (guide switching, JSRL's hand-over);
+* :meth:`SAC.warmup_action` — the action during the random warm-up;
+* :meth:`SAC.after_evaluation` — a curriculum that follows the evaluation return (JSRL).
 
 Updates on replay data are *fused*: :meth:`SAC.update_from_replay` runs ``K`` updates per
 compiled call (:attr:`SAC.fuse`), gathering the batches from the replay buffer's tensor
@@ -176,11 +180,15 @@ class SAC:
         """Parameters of the agent's own networks (PAG's ξ); none for SAC."""
         return {}
 
+    def executed_action(self, sample: Tensor, guide_action: Tensor) -> Tensor:
+        """The action the env receives (and the critic sees) for a π_θ ``sample``: itself."""
+        return sample
+
     def next_action(self, params, batch, noise, hyper) -> tuple[Tensor, Tensor]:
         """Action at s' for the critic target, and the entropy term α·log π to subtract."""
         mean, log_std = self.policy(params, batch["next_obs"])
         action, logp = nets.sample_tanh_gaussian(mean, log_std, noise["pi_next"])
-        return action, params["log_alpha"].exp() * logp
+        return self.executed_action(action, batch["next_ga"]), params["log_alpha"].exp() * logp
 
     def shaped_reward(self, params, batch, hyper) -> Tensor:
         return batch["rew"]
@@ -208,7 +216,7 @@ class SAC:
         mean, log_std = self.policy(pi_params, batch["obs"])
         action, logp = nets.sample_tanh_gaussian(mean, log_std, noise["pi"])
         # Critic parameters enter as constants: no critic weight gradients are computed.
-        q = self.q_values(params, batch["obs"], action).min(0).values
+        q = self.q_values(params, batch["obs"], self.executed_action(action, batch["ga"])).min(0).values
         alpha = params["log_alpha"].exp().detach()
         loss = (alpha * logp - q).mean() + self.actor_extra_loss(mean, log_std, batch, hyper)
         return loss, {"loss_pi": loss, "logp": logp.detach().mean()}
@@ -335,12 +343,21 @@ class SAC:
         noise = torch.randn(mean.shape, generator=self.generator).numpy()
         return np.tanh(mean + np.exp(log_std) * noise)
 
-    def act_batch(self, obs: np.ndarray, guide_action: np.ndarray, lam: np.ndarray, deterministic: bool):
+    def act_batch(self, obs: np.ndarray, guide_action: np.ndarray, lam: np.ndarray, deterministic: bool,
+                  episode_step: np.ndarray | None = None):
         """Actions for a batch of observations and whether the guide acted (per row).
 
-        SAC ignores the guide.  ``obs`` is float32 (N, obs_dim).
+        SAC ignores the guide.  ``obs`` is float32 (N, obs_dim); ``episode_step`` the number
+        of steps already taken in each row's episode (JSRL hands over on it).
         """
         return self._policy_actions(obs, deterministic), np.zeros(len(obs), dtype=bool)
+
+    def warmup_action(self, guide_action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The action of a warm-up step where the guide does not act: uniform in [−1, 1]."""
+        return rng.uniform(-1.0, 1.0, guide_action.shape).astype(np.float32)
+
+    def after_evaluation(self, eval_return: float) -> None:
+        """Called with each epoch's evaluation return (a curriculum may follow it)."""
 
     # ---------------------------------------------------------------- state
     def state_dict(self) -> dict:
@@ -350,7 +367,15 @@ class SAC:
             "adam": self.adam,
             "step": self.step,
             "generator": self.generator.get_state(),
+            "extra_state": self.extra_state(),
         }
+
+    def extra_state(self) -> dict:
+        """The agent's own state beyond tensors (JSRL's curriculum); none for SAC."""
+        return {}
+
+    def load_extra_state(self, state: dict) -> None:
+        pass
 
     def load_state_dict(self, state: dict) -> None:
         self.params = {k: v.clone() for k, v in state["params"].items()}
@@ -358,6 +383,7 @@ class SAC:
         self.adam = {k: v.clone() for k, v in state["adam"].items()}
         self.step = state["step"].clone()
         self.generator.set_state(state["generator"])
+        self.load_extra_state(state.get("extra_state", {}))
 
     @property
     def alpha(self) -> float:

@@ -261,6 +261,7 @@ class ProtocolTrainer:
             "guide_share": guide_share,
             **{k: means.get(k, math.nan) for k in METRIC_COLUMNS},
             "train_steps_per_s": c.steps_per_epoch / train_seconds, "epoch_seconds": time.perf_counter() - t0,
+            "guide_horizon": math.nan,
         }
         self.epoch += 1
         append_metrics_row(self.out / "metrics.csv", row)
@@ -272,7 +273,7 @@ class ProtocolTrainer:
         """The reference trainer's evaluation (same episodes, same seeds), acting with ``act(obs, True)``."""
         act_batch = getattr(self.agent, "act_batch", None)
 
-        def act(obs, _ga, _lam):
+        def act(obs, _ga, _lam, _steps):
             if callable(act_batch):
                 actions = np.asarray(act_batch(obs, True), dtype=np.float32)
             else:

@@ -52,7 +52,7 @@ CSV_COLUMNS = (
     "epoch", "env_steps", "eval_return", "eval_return_std", "eval_violations", "eval_guide_share",
     "train_violations", "train_episodes", "train_return", "guide_share",
     "loss_q", "loss_pi", "q", "alpha", "loss_xi", "alpha_xi", "beta",
-    "train_steps_per_s", "epoch_seconds",
+    "train_steps_per_s", "epoch_seconds", "guide_horizon",
 )
 
 
@@ -61,7 +61,9 @@ UPDATE_MODES = ("epoch", "interleaved")
 #: The agent's hyper-parameters among TrainConfig's fields (the bench grid's keys for the
 #: reference agents); a run's ``config.json`` names those it sets ("params").
 AGENT_PARAMS = ("phi", "beta", "delta", "schedule_period", "lambda_threshold", "update_mode", "fuse",
-                "hidden", "replay_size", "batch_size")
+                "jsrl_stages", "jsrl_tolerance", "jsrl_random", "residual_scale", "hidden", "replay_size", "batch_size")
+#: Options that only one agent reads.
+AGENT_ONLY = {"jsrl_stages": "jsrl", "jsrl_tolerance": "jsrl", "jsrl_random": "jsrl", "residual_scale": "residual"}
 #: Fields of a run's configuration that ``--resume`` may change: the budget and how it is
 #: computed, never what is computed.
 RESUMABLE_CHANGES = ("epochs", "out", "progress", "compile", "fuse")
@@ -86,6 +88,10 @@ class TrainConfig:
     beta: float | None = None
     delta: float | None = None
     schedule_period: int | str | None = None  # epochs per step of κ; default the paper's 50; "auto": scaled
+    jsrl_stages: int | None = None  # JSRL's curriculum stages (default: the task's)
+    jsrl_tolerance: float | None = None  # JSRL's tolerance (default: the task's)
+    jsrl_random: bool = False  # JSRL-Random: a random hand-over step per training episode
+    residual_scale: float | None = None  # residual RL's output scale (default: the task's)
     out: str = "runs/run"
     compile: bool = True
     progress: bool = True
@@ -100,6 +106,15 @@ class TrainConfig:
             raise ValueError(f"--beta does not apply to agent {self.agent} (only to {sorted(scheduled)})")
         if self.phi is not None and self.agent != "pag":
             raise ValueError(f"--phi does not apply to agent {self.agent} (only to pag)")
+        for name, agent in AGENT_ONLY.items():
+            if getattr(self, name) not in (None, False) and self.agent != agent:
+                raise ValueError(f"--{name.replace('_', '-')} does not apply to agent {self.agent} (only to {agent})")
+        if self.jsrl_stages is not None and self.jsrl_stages < 1:
+            raise ValueError(f"jsrl_stages must be >= 1, got {self.jsrl_stages}")
+        if self.jsrl_tolerance is not None and not self.jsrl_tolerance >= 0:
+            raise ValueError(f"jsrl_tolerance must be >= 0, got {self.jsrl_tolerance}")
+        if self.residual_scale is not None and not self.residual_scale > 0:
+            raise ValueError(f"residual_scale must be positive, got {self.residual_scale}")
         for name in ("delta", "schedule_period"):
             if getattr(self, name) is not None and not has_delta_schedule(self.agent, self.env):
                 raise ValueError(
@@ -136,7 +151,9 @@ class Trainer:
         config.validate()
         self.config = c = config
         self.out = Path(c.out)
-        self.defaults = with_overrides(task_defaults(c.env), hidden=c.hidden, replay_size=c.replay_size, phi=c.phi)
+        self.defaults = with_overrides(task_defaults(c.env), hidden=c.hidden, replay_size=c.replay_size, phi=c.phi,
+                                       jsrl_stages=c.jsrl_stages, jsrl_tolerance=c.jsrl_tolerance,
+                                       residual_scale=c.residual_scale)
         self.epochs = c.epochs or self.defaults.epochs
         torch.set_num_threads(1)  # small matmuls: one thread is faster and reproducible
 
@@ -159,7 +176,12 @@ class Trainer:
         sac_config = SACConfig(
             obs_dim=obs_dim, act_dim=act_dim, hidden=tuple(self.defaults.hidden),
             activation=self.defaults.activation, q_activation=self.defaults.q_activation,
-            batch_size=c.batch_size, lambda_threshold=c.lambda_threshold, extra={"phi": self.defaults.phi},
+            batch_size=c.batch_size, lambda_threshold=c.lambda_threshold,
+            extra={"phi": self.defaults.phi, "residual_scale": self.defaults.residual_scale,
+                   "jsrl_stages": self.defaults.jsrl_stages, "jsrl_tolerance": self.defaults.jsrl_tolerance,
+                   "jsrl_random": c.jsrl_random,
+                   # JSRL's H: the horizon the guide needs, the episode's time limit.
+                   "horizon": getattr(self.env.spec, "max_episode_steps", None) or 1000},
         )
         period = scaled_period(self.epochs, task_defaults(c.env).epochs) if c.schedule_period == "auto" else c.schedule_period
         self.schedule = beta_schedule(c.agent, self.defaults, c.beta, c.delta, period)
@@ -243,7 +265,7 @@ class Trainer:
         write_metrics_header(self.out / "metrics.csv")
         self.obs, info = self.env.reset(seed=self.config.seed)
         self.lam, self.ga = self._guide_of(self.obs, info)
-        self.episode_return = 0.0
+        self.episode_return, self.episode_step = 0.0, 0
 
     # -------------------------------------------------------------- protocol
     def run(self) -> list[dict]:
@@ -272,10 +294,11 @@ class Trainer:
         t0 = clock()
         for _ in range(c.steps_per_epoch):
             t = clock()
-            action, guided = agent.act_batch(self.obs[None], self.ga[None], np.atleast_1d(self.lam), deterministic=False)
+            action, guided = agent.act_batch(self.obs[None], self.ga[None], np.atleast_1d(self.lam),
+                                             deterministic=False, episode_step=np.array([self.episode_step]))
             action, guided = action[0], bool(guided[0])
             if self.buffer.total < c.start_steps and not guided:
-                action = self.rng.uniform(-1.0, 1.0, action.shape).astype(np.float32)
+                action = agent.warmup_action(self.ga, self.rng)
             guided_steps += guided
             t1 = clock()
             next_obs, reward, terminated, truncated, info = self.env.step(self.env_action(action))
@@ -285,9 +308,10 @@ class Trainer:
             self.buffer.add(self.obs, action, reward, next_obs, float(terminated), self.lam, self.ga, next_lam, next_ga)
             self.train_violations += int(info.get("cost", 0.0) > 0)
             self.episode_return += reward
+            self.episode_step += 1
             if terminated or truncated:
                 finished.append(self.episode_return)
-                self.episode_return = 0.0
+                self.episode_return, self.episode_step = 0.0, 0
                 next_obs, reset_info = self.env.reset()
                 next_lam, next_ga = self._guide_of(next_obs, reset_info)
             self.obs, self.lam, self.ga = next_obs, next_lam, next_ga
@@ -309,6 +333,8 @@ class Trainer:
         train_seconds = clock() - t0
         t = clock()
         evaluation = self.evaluate()
+        horizon = getattr(agent, "h", math.nan)  # JSRL's hand-over step in this epoch
+        agent.after_evaluation(evaluation["return"])
         timings["eval"] = clock() - t
         timings["train"] = train_seconds
         means = dict(zip(agent.metric_names, (sums / updates).tolist())) if updates else {}
@@ -332,6 +358,7 @@ class Trainer:
             "beta": agent.beta if agent.beta is not None else math.nan,
             "train_steps_per_s": c.steps_per_epoch / train_seconds,
             "epoch_seconds": clock() - t0,
+            "guide_horizon": horizon,
         }
         self.epoch += 1
         t = clock()
@@ -345,8 +372,8 @@ class Trainer:
         """``eval_episodes`` deterministic episodes in lockstep, seeded by run and epoch."""
         guide_of = self._guide_of if self.agent.uses_guide else self._no_guide
 
-        def act(obs, ga, lam):
-            actions, guided = self.agent.act_batch(obs, ga, lam, deterministic=True)
+        def act(obs, ga, lam, steps):
+            actions, guided = self.agent.act_batch(obs, ga, lam, deterministic=True, episode_step=steps)
             return self.env_action(actions), guided
 
         return evaluate_episodes(self.eval_envs, act, guide_of, self.config.seed, self.epoch)
@@ -387,6 +414,7 @@ class Trainer:
             "env": self._pickled_env(),
             "obs": self.obs, "lam": self.lam, "ga": self.ga,
             "episode_return": self.episode_return,
+            "episode_step": self.episode_step,
         }
         atomic_write(self.out / "checkpoint.pt", lambda f: torch.save(state, f))
         # Chunks older than the buffer's capacity can never be needed again.
@@ -417,12 +445,13 @@ class Trainer:
         if state["env"] is None:  # the env did not pickle: a new episode, seeded by run and epoch
             self.obs, info = self.env.reset(seed=1_000_003 * (self.config.seed + 1) + self.epoch)
             self.lam, self.ga = self._guide_of(self.obs, info)
-            self.episode_return = 0.0
+            self.episode_return, self.episode_step = 0.0, 0
         else:
             self.env.close()
             self.env = pickle.loads(state["env"])
             self.obs, self.lam, self.ga = state["obs"], state["lam"], state["ga"]
             self.episode_return = state["episode_return"]
+            self.episode_step = state.get("episode_step", 0)
         chunks, have = [], 0
         for epoch in range(self.epoch - 1, -1, -1):
             if have >= min(state["buffer_total"], self.buffer.capacity):
@@ -462,8 +491,9 @@ class Trainer:
 def evaluate_episodes(envs, act_batch, guide_of, seed: int, epoch: int) -> dict:
     """One deterministic episode on each of ``envs``, in lockstep, seeded by run and epoch.
 
-    ``act_batch(obs, guide_action, lam) -> (actions, guided)`` acts on the ``(N, obs_dim)``
-    observations of the envs still running (``guided`` may be ``None`` where the agent does
+    ``act_batch(obs, guide_action, lam, steps) -> (actions, guided)`` acts on the
+    ``(N, obs_dim)`` observations of the envs still running (``steps``: how many steps each
+    has taken in its episode) (``guided`` may be ``None`` where the agent does
     not say); ``guide_of(obs) -> (lam, guide_action)``.  Returns the mean and std of the
     returns, the evaluation safety violations (steps with ``info["cost"] > 0``) and the share
     of steps where the guide acted (NaN where unknown).
@@ -472,18 +502,20 @@ def evaluate_episodes(envs, act_batch, guide_of, seed: int, epoch: int) -> dict:
     base = 1_000_003 * (seed + 1) + 1009 * epoch
     obs = np.stack([env.reset(seed=base + i)[0] for i, env in enumerate(envs)])
     returns = np.zeros(n)
+    episode_steps = np.zeros(n, dtype=np.int64)
     active = np.ones(n, dtype=bool)
     violations = guided_steps = steps = 0
     while active.any():
         idx = np.flatnonzero(active)
         lam, ga = guide_of(obs[idx])
-        actions, guided = act_batch(obs[idx], ga, lam)
+        actions, guided = act_batch(obs[idx], ga, lam, episode_steps[idx])
         guided_steps += math.nan if guided is None else int(np.sum(guided))
         steps += len(idx)
         for j, i in enumerate(idx):
             o, r, term, trunc, info = envs[i].step(actions[j])
             obs[i] = o
             returns[i] += r
+            episode_steps[i] += 1
             violations += int(info.get("cost", 0.0) > 0)
             if term or trunc:
                 active[i] = False

@@ -47,7 +47,10 @@ def _noise(agent, seed=1):
 
 
 def test_agent_names():
-    assert set(AGENTS) == {"sac", "sag", "naive-sag", "pig", "pag", "rg"}
+    assert set(AGENTS) == {"sac", "sag", "naive-sag", "pig", "pag", "rg", "jsrl", "residual"}
+    from rllg_envs.baselines.cli import AGENT_NAMES
+
+    assert set(AGENT_NAMES) == set(AGENTS)  # the CLI offers every agent
     with pytest.raises(ValueError, match="unknown agent"):
         make_agent("dqn", _config(), None, 0, compile=False)
 
@@ -287,3 +290,83 @@ def test_one_process_can_hold_many_compiled_agents(monkeypatch):
     from rllg_envs.baselines import bench
 
     assert bench.RUNS_PER_WORKER < sac.AGENTS_PER_PROCESS  # workers are recycled first
+
+
+def _lit_agent(name, **extra):
+    config = SACConfig(obs_dim=OBS, act_dim=ACT, hidden=(16, 16), batch_size=B, extra={"horizon": 100, **extra})
+    return make_agent(name, config, None, seed=0, compile=False)
+
+
+def test_jsrl_hands_over_to_the_policy_at_step_h():
+    agent = _lit_agent("jsrl", jsrl_stages=4)
+    obs = np.zeros((4, OBS), np.float32)
+    ga = np.full((4, ACT), 0.25, np.float32)
+    lam = np.zeros(4, np.float32)  # JSRL ignores λ
+    assert agent.h == 100
+    agent.stage = 1  # h = 100 · (1 − 1/4)
+    actions, guided = agent.act_batch(obs, ga, lam, deterministic=True, episode_step=np.array([0, 74, 75, 90]))
+    assert agent.h == 75 and guided.tolist() == [True, True, False, False]
+    np.testing.assert_array_equal(actions[:2], ga[:2])
+    policy = agent.act_batch(obs, ga, lam, deterministic=True, episode_step=np.array([99, 99, 99, 99]))[0]
+    np.testing.assert_array_equal(actions[2:], policy[2:])
+    assert not np.allclose(policy, 0.25)
+
+
+def test_jsrl_curriculum_steps_down_when_the_return_reaches_the_best():
+    agent = _lit_agent("jsrl", jsrl_stages=4, jsrl_tolerance=0.1)
+    hs = []
+    for ret in (100.0, 95.0, 50.0, 89.0, 91.0, 200.0, 300.0, 400.0):
+        agent.after_evaluation(ret)
+        hs.append(agent.h)
+    # 100 (best) and 95 (within 10 %) advance; 50 and 89 do not; 91 does; then the last stage.
+    assert hs == [75, 50, 50, 50, 25, 0, 0, 0]
+    state = agent.extra_state()
+    fresh = _lit_agent("jsrl", jsrl_stages=4, jsrl_tolerance=0.1)
+    fresh.load_extra_state(state)
+    assert fresh.h == 0 and fresh.best == 400.0
+
+
+def test_jsrl_random_switch_draws_one_hand_over_step_per_episode():
+    agent = _lit_agent("jsrl", jsrl_random=True, jsrl_stages=2)  # h = 100
+    obs, ga, lam = np.zeros((1, OBS), np.float32), np.ones((1, ACT), np.float32), np.zeros(1, np.float32)
+    switches = set()
+    for _ in range(20):  # 20 episodes of 100 steps
+        guided = [bool(agent.act_batch(obs, ga, lam, False, np.array([t]))[1][0]) for t in range(100)]
+        k = guided.index(False) if False in guided else 100
+        assert all(guided[:k]) and not any(guided[k:])  # one hand-over per episode
+        switches.add(k)
+    assert len(switches) > 5 and max(switches) <= 100
+    # Evaluation hands over at h exactly.
+    assert agent.act_batch(obs, ga, lam, True, np.array([99]))[1][0] and not agent.act_batch(obs, ga, lam, True, np.array([100]))[1][0]
+
+
+def test_residual_executes_the_clipped_sum_and_starts_near_the_guide():
+    agent = _lit_agent("residual", residual_scale=0.5)
+    obs = np.random.default_rng(0).normal(size=(64, OBS)).astype(np.float32)
+    ga = np.tile(np.array([[1.0, -0.2]], np.float32), (64, 1))
+    actions, guided = agent.act_batch(obs, ga, np.ones(64, np.float32), deterministic=False)
+    assert not guided.any()  # never the pure guide
+    assert np.abs(actions).max() <= 1.0
+    assert np.all(actions[:, 0] <= 1.0) and np.abs(actions - ga).max() < 0.2  # r starts near 0
+    # Clipping: a residual of +1 on a guide at +1 stays at the bound.
+    np.testing.assert_allclose(agent.executed_action(torch.ones(2, ACT), torch.tensor([[1.0, -0.2]] * 2)),
+                               torch.tensor([[1.0, 0.3]] * 2))
+    warm = agent.warmup_action(ga[0], np.random.default_rng(1))
+    assert np.abs(warm).max() <= 1.0 and abs(warm[1] + 0.2) <= 0.5
+
+
+def test_residual_critic_learns_on_the_executed_action():
+    agent = _lit_agent("residual", residual_scale=0.5)
+    batch = _batch(seed=3)
+    noise = agent._noise()
+    next_act, _ = agent.next_action(agent.params, batch, noise, {})
+    mean, log_std = agent.policy(agent.params, batch["next_obs"])
+    sample, _ = nets.sample_tanh_gaussian(mean, log_std, noise["pi_next"])
+    torch.testing.assert_close(next_act, (batch["next_ga"] + 0.5 * sample).clamp(-1, 1))
+    # The actor's Q is taken at the executed action, not at the residual.
+    loss, _ = agent.actor_loss({k: v for k, v in agent.params.items() if k.startswith("pi")}, agent.params, batch,
+                               noise, {})
+    mean, log_std = agent.policy(agent.params, batch["obs"])
+    sample, logp = nets.sample_tanh_gaussian(mean, log_std, noise["pi"])
+    q = agent.q_values(agent.params, batch["obs"], (batch["ga"] + 0.5 * sample).clamp(-1, 1)).min(0).values
+    torch.testing.assert_close(loss, (agent.alpha * logp - q).mean())

@@ -183,3 +183,23 @@ def test_the_envs_degraded_guide_reaches_the_agent(tmp_path):
     # −sign(x) at half force, wherever it is stored (the cart is never exactly at 0).
     assert np.all(np.abs(trainer.buffer.data["ga"][:50]) == 0.5)
     trainer.close()
+
+
+@pytest.mark.parametrize("agent", ["jsrl", "residual"])
+@pytest.mark.parametrize("task", ["RLLG/SafeCartpole-v0", "RLLG/BallInCup-v0"])
+def test_literature_baselines_train_and_resume_exactly(agent, task, tmp_path):
+    def config(out, epochs):
+        return TrainConfig(agent=agent, env=task, seed=1, epochs=epochs, steps_per_epoch=300, start_steps=300,
+                           eval_episodes=1, replay_size=1000, out=str(out), compile=False, progress=False,
+                           **({"jsrl_stages": 2} if agent == "jsrl" else {}))
+
+    full = train(config(tmp_path / "full", 2))
+    train(config(tmp_path / "cut", 1))
+    train(config(tmp_path / "cut", 2), resume=True)
+    strip = [{k: v for k, v in r.items() if k not in TIMING} for r in _rows(tmp_path / "full")]
+    assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in _rows(tmp_path / "cut")]
+    assert all(np.isfinite(r["loss_q"]) for r in full[1:])
+    if agent == "jsrl":  # the guide acted at the start of every episode; h is logged
+        assert full[0]["guide_share"] > 0 and full[0]["guide_horizon"] == 1000
+    else:
+        assert full[0]["guide_share"] == 0 and np.isnan(full[0]["guide_horizon"])
