@@ -183,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--schedule-period", type=_period,
                    help="epochs per step of κ = ⌊epoch / period⌋ in the β schedule (default 50, the paper's period); "
                         "auto: scaled to this run's budget so κ ends where the paper's does, "
-                        "max(1, round(50 × epochs / the paper's epochs for the task))")
+                        "50 × epochs / the paper's epochs for the task (a fraction for short runs)")
     p.add_argument("--jsrl-stages", type=int, help="JSRL: curriculum stages from h = H (the time limit) to 0 (default 10)")
     p.add_argument("--jsrl-tolerance", type=float,
                    help="JSRL: lower h when the evaluation return is within this share of the best so far (default 0.05)")

@@ -14,15 +14,15 @@ class Schedule:
     kind: str
     beta: float
     delta: float = 1.0
-    period: int = 50
+    period: float = 50  # epochs per step of κ (a fraction: several steps an epoch)
 
     def __post_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f"schedule kind must be one of {KINDS}, got {self.kind!r}")
         if not 0.0 < self.delta <= 1.0:
             raise ValueError(f"δ must be in (0, 1], got {self.delta}")
-        if self.period < 1:
-            raise ValueError(f"schedule period must be >= 1, got {self.period}")
+        if not self.period > 0:
+            raise ValueError(f"schedule period must be positive, got {self.period}")
 
     def __call__(self, epoch: int) -> float:
         kappa = epoch // self.period

@@ -527,10 +527,11 @@ class BetaStaysZeroWarning(UserWarning):
     """A scheduled agent's β is 0 for the whole run (its guide term never acts)."""
 
 
-def scaled_period(epochs: int, paper_epochs: int) -> int:
-    """Epochs per step of κ so that a run of ``epochs`` ends at the paper's κ (its 50 per
-    ``paper_epochs``): ``max(1, round(50 · epochs / paper_epochs))``."""
-    return max(1, round(SCHEDULE_PERIOD * epochs / paper_epochs))
+def scaled_period(epochs: int, paper_epochs: int) -> float:
+    """Epochs per step of κ so that a run of ``epochs`` ends where the paper's κ ends (its
+    period of 50 over ``paper_epochs``): ``50 · epochs / paper_epochs``, a fraction where the
+    run is short (κ = ⌊epoch / period⌋ then steps several times an epoch)."""
+    return SCHEDULE_PERIOD * epochs / paper_epochs
 
 
 def unit_action_bounds(space, env_id: str) -> tuple[np.ndarray | None, np.ndarray | None]:

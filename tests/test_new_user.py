@@ -57,15 +57,17 @@ def test_a_beta_that_stays_zero_is_said_once_at_the_start(tmp_path):
     with pytest.warns(BetaStaysZeroWarning, match="PAG acts exactly as SAG"):
         trainer = Trainer(_config(tmp_path / "pag", agent="pag", epochs=3))
     trainer.close()
-    # The budget-scaled period: κ = epoch // 1 over 3 epochs, β > 0 from epoch 1.
+    # The budget-scaled period: 50 · 3 / 2000 epochs, β > 0 from epoch 1.
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("error", BetaStaysZeroWarning)
         trainer = Trainer(_config(tmp_path / "auto", agent="pag", epochs=3, schedule_period="auto"))
-    assert trainer.schedule.period == 1 and trainer.schedule(1) > 0
+    assert trainer.schedule.period == 0.075 and trainer.schedule(0) == 0 and trainer.schedule(1) > 0
     trainer.close()
-    assert trainer_module.scaled_period(100, 2000) == 2 and trainer_module.scaled_period(20, 2000) == 1
+    # κ ends where the paper's does: ⌊99 / 2.5⌋ = ⌊1999 / 50⌋ = 39.
+    assert trainer_module.scaled_period(100, 2000) == 2.5 and 99 // 2.5 == 1999 // 50
+    assert trainer_module.scaled_period(20, 2000) == 0.5 and 19 // 0.5 == 38
 
 
 def test_cli_ctrl_c_saves_and_prints_the_resume_command(tmp_path, monkeypatch, capsys):
