@@ -115,8 +115,18 @@ def _bench(args) -> int:
     protocol = bench.Protocol(epochs=args.epochs, steps_per_epoch=args.steps_per_epoch,
                               eval_episodes=args.eval_episodes, start_steps=args.start_steps,
                               compile=not args.no_compile)
-    tasks = bench.resolve_tasks(args.task)
-    specs = bench.expand(args.agent, tasks, bench.parse_seeds(args.seeds), bench.parse_grid(args.grid), protocol)
+    if args.preset:
+        from rllg_envs.baselines import presets
+
+        if args.grid:
+            raise ValueError("--preset paper runs the authors' grids; --grid does not combine with it")
+        specs = presets.paper_specs(protocol, bench.parse_seeds(args.seeds), args.agent or presets.PAPER_AGENTS,
+                                    bench.resolve_tasks(args.task) if args.task else presets.PAPER_TASKS)
+    else:
+        if not args.agent or not args.task:
+            raise ValueError("give --agent and --task (repeatable), or --preset paper")
+        tasks = bench.resolve_tasks(args.task)
+        specs = bench.expand(args.agent, tasks, bench.parse_seeds(args.seeds), bench.parse_grid(args.grid), protocol)
     missing = bench.unavailable(specs)
     if missing and not args.skip_unavailable:
         lines = "\n".join(f"  {agent} on {task}: {why}" for (agent, task), why in missing.items())
@@ -129,6 +139,10 @@ def _bench(args) -> int:
         for s in specs:
             print(s.run_id)
         print(f"{len(specs)} runs")
+        if args.preset:
+            from rllg_envs.baselines import presets
+
+            print(presets.cost_text(specs, presets.load_epoch_seconds()))
         return 0
     print(f"{len(specs)} runs into {args.out} ({args.backend} backend)", flush=True)
     results = bench.run_sweep(specs, args.out, backend=args.backend, workers=args.workers, address=args.address,
@@ -202,10 +216,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="a sweep of agents x tasks x seeds (x hyper-parameters) under the paper's protocol",
                        description="Run agents x tasks x seeds (x --grid) into one directory per run; rerunning the "
                                    "same command skips complete runs and resumes interrupted ones.")
-    p.add_argument("--agent", action="append", required=True,
-                   help=f"repeatable: {', '.join(AGENT_NAMES)}, sb3:ALGO (e.g. sb3:SAC) or module:Class")
-    p.add_argument("--task", "--env", dest="task", action="append", required=True,
-                   help="repeatable task id, or 'all'")
+    p.add_argument("--agent", action="append",
+                   help=f"repeatable: {', '.join(AGENT_NAMES)}, sb3:ALGO (e.g. sb3:SAC) or module:Class "
+                        "(with --preset: only these of the preset's agents)")
+    p.add_argument("--task", "--env", dest="task", action="append",
+                   help="repeatable task id, or 'all' (with --preset: only these of the preset's tasks)")
+    p.add_argument("--preset", choices=("paper",),
+                   help="paper: the paper's full protocol, 6 tasks x SAC, SAG, PIG, PAG x 5 seeds x the paper's "
+                        "epochs x the authors' grids (seed-major); --dry-run prints its cost in core-hours")
     p.add_argument("--seeds", default="0-4", help="e.g. 0-4 (inclusive) or 0,1,2 (default 0-4: the paper's 5)")
     p.add_argument("--grid", action="append", metavar="KEY=V1,V2",
                    help="repeatable hyper-parameter axis, e.g. phi=0.3,0.5 or delta=0.8,0.9 or hidden=64-64,256-256")
