@@ -52,6 +52,7 @@ plugins:
 
 exclude_docs: |
   *.py
+  !/tutorials/cleanrl_sac.py
 
 nav:
   - Home: index.md
@@ -66,6 +67,7 @@ nav:
   - Tutorials:
       - Train PAG and plot its curve: tutorials/train-pag.md
       - Benchmark a Stable-Baselines3 agent: tutorials/benchmark-sb3.md
+      - Train with a CleanRL-style SAC: tutorials/cleanrl.md
       - Headless rendering and troubleshooting: tutorials/rendering.md
   - Guides, quality and reference scores: guides.md
   - Reference agents: agents.md

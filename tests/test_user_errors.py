@@ -216,3 +216,27 @@ def test_envs_feed_guides_finite_observations(task):
         if terminated or truncated:
             obs, info = env.reset()
     env.close()
+
+
+TRITON_AFTER_MESA = """
+import gymnasium as gym
+import torch
+import rllg_envs
+env = gym.make("RLLG/SafeCartpole-v0")
+env.reset(seed=0)
+torch.optim.Adam([torch.zeros(3, requires_grad=True)])  # loads torch._dynamo, hence triton
+print("ok")
+"""
+
+
+def test_an_optimizer_after_a_dm_control_env_does_not_crash():
+    # PyPI's CUDA build of torch (what pip installs on Python 3.10 and 3.12 here) ships
+    # triton, whose LLVM segfaulted the process when loaded after Mesa's (dm_control, EGL).
+    import importlib.util
+
+    if importlib.util.find_spec("triton") is None:
+        pytest.skip("triton is not installed (torch's CPU build): the crash cannot happen here")
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    result = subprocess.run([sys.executable, "-c", TRITON_AFTER_MESA], capture_output=True, text=True, env=env,
+                            timeout=300)
+    assert result.returncode == 0 and result.stdout.strip().endswith("ok"), (result.returncode, result.stderr[-2000:])
