@@ -21,6 +21,27 @@ _ROOT = _Path(__file__).resolve().parent.parent
 if (_ROOT / "pyproject.toml").is_file() and (_ROOT / "guides" / "__init__.py").is_file():
     __path__.append(str(_ROOT))  # rllg_envs.guides -> guides/, rllg_envs.baselines -> baselines/
 
+
+def _load_triton_before_mesa() -> None:
+    """PyPI's CUDA build of torch (what pip installs for Python 3.10 and 3.12 without
+    PyTorch's own index) ships triton.  Triton's bundled LLVM crashes the process (SIGSEGV)
+    when it loads after Mesa's LLVM, which dm_control loads on import for EGL/OSMesa
+    rendering; torch loads triton lazily, at a script's first optimizer or compile,
+    typically after making an env.  Loaded first, here, the two coexist (as long as
+    dm_control is not imported before rllg_envs).  Nothing happens where triton is not
+    installed (torch's CPU builds have none)."""
+    import importlib.util
+    import sys
+
+    if "triton" not in sys.modules and importlib.util.find_spec("triton") is not None:
+        try:
+            import triton  # noqa: F401
+        except Exception:  # noqa: BLE001 - a broken triton install must not break the envs
+            pass
+
+
+_load_triton_before_mesa()
+
 from rllg_envs.guide import (  # noqa: E402
     CompositeGuide,
     FunctionGuide,
