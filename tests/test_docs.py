@@ -200,7 +200,10 @@ def test_ci_builds_the_site():
     """CI runs the README's test command: it must install the docs extra, so the strict build runs."""
     assert ",docs," in _marked(README, "test-command")
     text = (ROOT / "pyproject.toml").read_text()
-    assert re.search(r'^docs = \["mkdocs>=1\.5", "mkdocs-material>=9", "mkdocstrings\[python\]>=0\.24"\]$', text, re.M)
+    extra = re.search(r'^docs = \[(.*?)\]$', text, re.M | re.S)
+    assert extra, "pyproject.toml has no docs extra"
+    for requirement in ('"mkdocs>=1.5"', '"mkdocs-material>=9"', '"mkdocstrings[python]>=0.24"'):
+        assert requirement in extra.group(1), requirement
 
 
 # --- the task pages ---------------------------------------------------------------------------
