@@ -38,7 +38,6 @@ import ast
 import itertools
 import json
 import os
-import sys
 import time
 import traceback
 from dataclasses import asdict, dataclass, field
@@ -402,17 +401,20 @@ def _local_map(specs: list[RunSpec], out: str, workers: int):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    pool_options = {"max_workers": min(workers, len(specs)), "mp_context": mp.get_context("spawn")}
-    if sys.version_info >= (3, 11):
-        pool_options["max_tasks_per_child"] = RUNS_PER_WORKER
-    with ProcessPoolExecutor(**pool_options) as pool:
-        futures = {pool.submit(run_one, spec.to_json(), out): spec for spec in specs}
-        for future in as_completed(futures):
-            spec = futures[future]
-            try:
-                yield spec, future.result()
-            except Exception as err:  # noqa: BLE001 — e.g. BrokenProcessPool: the worker died
-                yield spec, _crashed(spec, out, err)
+    # Workers are recycled by giving each pool at most RUNS_PER_WORKER runs per worker, then a
+    # fresh pool.  Not max_tasks_per_child: with the spawn context it deadlocks once the first
+    # workers retire (CPython 3.11.7 here: a sweep of 42 runs on 2 workers hung after 32).
+    chunk = max(1, workers) * RUNS_PER_WORKER
+    for start in range(0, len(specs), chunk):
+        batch = specs[start:start + chunk]
+        with ProcessPoolExecutor(max_workers=min(workers, len(batch)), mp_context=mp.get_context("spawn")) as pool:
+            futures = {pool.submit(run_one, spec.to_json(), out): spec for spec in batch}
+            for future in as_completed(futures):
+                spec = futures[future]
+                try:
+                    yield spec, future.result()
+                except Exception as err:  # noqa: BLE001 — e.g. BrokenProcessPool: the worker died
+                    yield spec, _crashed(spec, out, err)
 
 
 def _ray_map(specs: list[RunSpec], out: str, address: str | None, ray_init: dict | None):

@@ -305,3 +305,15 @@ def test_ray_sweep_reports_and_retries_failures(tmp_path):
     assert listing["backend"] == "ray" and [r["status"] for r in listing["runs"]][-1] == "failed"
     for r in results[:4]:
         assert len(_rows(tmp_path / r["run_id"])) == 2
+
+
+def test_local_pool_recycles_workers_without_hanging(tmp_path, monkeypatch):
+    # Workers retire after RUNS_PER_WORKER runs; ProcessPoolExecutor's max_tasks_per_child
+    # deadlocked there (a 42-run sweep on 2 workers hung after 32).  Here: 1 run per worker,
+    # 2 workers, 5 runs: three pools in turn.
+    monkeypatch.setattr(bench, "RUNS_PER_WORKER", 1)
+    specs = bench.expand(["bench_agents:ConstantAgent"], ["BenchToy/CostEvery5-v0"], [0, 1, 2, 3, 4],
+                         protocol=bench.Protocol(1, 40, 1, 0, False))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([TESTS, os.environ.get("PYTHONPATH", "")]))
+    results = bench.run_sweep(specs, str(tmp_path), workers=2, log=lambda *_: None)
+    assert sorted(r["status"] for r in results) == ["complete"] * 5
