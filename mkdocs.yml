@@ -57,12 +57,14 @@ exclude_docs: |
 nav:
   - Home: index.md
   - Tasks:
+      # task pages: docs/gen_task_pages.py writes them
       - Ball-in-Cup: tasks/ball-in-cup.md
       - Point-Mass: tasks/point-mass.md
       - Point-Fall: tasks/point-fall.md
-      - Safe Cartpole: tasks/safe-cartpole.md
+      - Safe Cartpole Swingup: tasks/safe-cartpole.md
       - Point-Circle: tasks/point-circle.md
       - Point-Reach: tasks/point-reach.md
+      # end of task pages
   - Guide API: guide-api.md
   - Tutorials:
       - Train PAG and plot its curve: tutorials/train-pag.md

@@ -97,7 +97,8 @@ class RunSpec:
 
     @property
     def run_id(self) -> str:
-        return f"{self.task.replace('/', '_')}/{self.config_id}/seed{self.seed}"
+        # A "module:" prefix (a user's task, see rllg_envs.registration.bare_id) is not in the path.
+        return f"{self.task.rpartition(':')[2].replace('/', '_')}/{self.config_id}/seed{self.seed}"
 
     def to_json(self) -> dict:
         return {"agent": self.agent, "task": self.task, "seed": self.seed, "params": dict(self.params),
@@ -211,26 +212,27 @@ def check_agent(agent: str) -> None:
     load_agent_class(agent)
 
 
-def unavailable(specs: list[RunSpec]) -> dict[tuple[str, str], str]:
-    """(agent, task) pairs whose agent needs a guide the task does not ship yet, with the reason."""
-    from rllg_envs.guide import GuideUnavailableError, make_guide
+def check_guides(specs: list[RunSpec]) -> None:
+    """Refuse, before any run starts, agents that need a guide their task cannot give: an
+    env that is not an RLLG task, or a guide that fails to load (damaged weights)."""
+    from rllg_envs.registration import lookup
 
-    out = {}
+    problems = []
     for agent, task in sorted({(s.agent, s.task) for s in specs}):
         needs = AGENTS[agent].uses_guide if agent in AGENTS else _third_party_uses_guide(agent)
         if not needs:
             continue
+        spec = lookup(task)
+        if spec is None:
+            problems.append(f"  {agent} on {task}: not an RLLG task, so it has no guide (rllg_envs.register_task "
+                            "declares one)")
+            continue
         try:
-            guide = make_guide(task) if task.startswith("RLLG/") else None
-        except GuideUnavailableError as err:
-            out[(agent, task)] = str(err)
-            continue
+            spec.guide()
         except Exception as err:  # noqa: BLE001 — a guide that fails to load: the run could not start
-            out[(agent, task)] = f"its guide failed to load: {type(err).__name__}: {err}"
-            continue
-        if guide is None:
-            out[(agent, task)] = f"{task} has no guide"
-    return out
+            problems.append(f"  {agent} on {task}: its guide failed to load: {type(err).__name__}: {err}")
+    if problems:
+        raise ValueError("these agents need a guide their task cannot give:\n" + "\n".join(problems))
 
 
 def _third_party_uses_guide(agent: str) -> bool:

@@ -12,11 +12,11 @@ import sys
 import warnings
 
 import rllg_envs
-from rllg_envs import GuideUnavailableError, UnknownGuideError, UnknownTaskError
+from rllg_envs import UnknownGuideError, UnknownTaskError
 
 #: Errors that are the user's input, reported as one line rather than a traceback.
 USAGE_ERRORS: tuple[type[Exception], ...] = (
-    UnknownTaskError, UnknownGuideError, GuideUnavailableError, ValueError, FileExistsError, FileNotFoundError,
+    UnknownTaskError, UnknownGuideError, ValueError, FileExistsError, FileNotFoundError,
 )
 AGENT_NAMES = ("sac", "sag", "naive-sag", "pig", "pag", "rg", "jsrl", "residual")
 
@@ -127,13 +127,7 @@ def _bench(args) -> int:
             raise ValueError("give --agent and --task (repeatable), or --preset paper")
         tasks = bench.resolve_tasks(args.task)
         specs = bench.expand(args.agent, tasks, bench.parse_seeds(args.seeds), bench.parse_grid(args.grid), protocol)
-    missing = bench.unavailable(specs)
-    if missing and not args.skip_unavailable:
-        lines = "\n".join(f"  {agent} on {task}: {why}" for (agent, task), why in missing.items())
-        raise ValueError(f"these agents need a guide their task does not have (--skip-unavailable to leave them out):\n{lines}")
-    for (agent, task), why in missing.items():
-        print(f"skipping {agent} on {task}: {why}")
-    specs = [s for s in specs if (s.agent, s.task) not in missing]
+    bench.check_guides(specs)
     bench.validate(specs)  # every run's settings, before any folder is made
     if args.dry_run:
         for s in specs:
@@ -237,7 +231,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="local backend: parallel processes (default: the cores; 0: in this process)")
     p.add_argument("--address", help="ray backend: cluster address (default: start or join a local Ray)")
     p.add_argument("--retries", type=int, default=2, help="retries of a failed run (default 2)")
-    p.add_argument("--skip-unavailable", action="store_true", help="leave out agents whose task has no guide yet")
     p.add_argument("--dry-run", action="store_true", help="list the runs and stop")
     p.add_argument("--report", action="store_true", help="write the report (rllg report OUT) at the end")
     p.set_defaults(func=_bench)

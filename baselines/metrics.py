@@ -104,9 +104,3 @@ def smoothed_band(curves, weight: float = 0.9, band: float = 0.5) -> tuple[np.nd
     mean, std = smooth.mean(axis=0), smooth.std(axis=0)
     return mean, mean - band * std, mean + band * std
 
-
-def iqm(values) -> float:
-    """Interquartile mean: the mean of the middle 50 % of the values (scipy's 25 % trimmed mean)."""
-    from scipy.stats import trim_mean
-
-    return float(trim_mean(np.asarray(values, dtype=float).ravel(), 0.25))

@@ -22,7 +22,7 @@ import json
 from pathlib import Path
 
 from rllg_envs.baselines.bench import Protocol, RunSpec
-from rllg_envs.baselines.config import task_defaults
+from rllg_envs.baselines.config import is_attractive
 
 PAPER_AGENTS = ("sac", "sag", "pig", "pag")
 BETA_PIG = (0.5, 1.0, 2.0, 5.0)
@@ -43,7 +43,7 @@ EPOCH_SECONDS = Path(__file__).with_name("epoch_seconds.json")
 
 def grid(agent: str, task: str) -> list[dict]:
     """The authors' grid of ``agent`` on ``task``: one dict of hyper-parameters per point."""
-    attractive = task_defaults(task).attractive
+    attractive = is_attractive(task)
     if agent == "pig":
         return [{"beta": b, **({"delta": d} if attractive else {})} for b in BETA_PIG for d in (DELTA if attractive else (None,))]
     if agent == "pag":

@@ -42,15 +42,11 @@ from pathlib import Path
 import numpy as np
 
 from rllg_envs.baselines import metrics
+from rllg_envs.registration import TASKS, lookup
 
 #: Display names and order of the reference agents (the paper's table first).
 AGENT_NAMES = {"sac": "SAC", "sag": "SAG", "pig": "PIG", "pag": "PAG", "naive-sag": "naive SAG", "rg": "RG",
                "jsrl": "JSRL", "residual": "residual"}
-#: The paper's task names and order.
-TASK_NAMES = {
-    "RLLG/BallInCup-v0": "ball-in-cup", "RLLG/PointMass-v0": "point-mass", "RLLG/PointFall-v0": "point-fall",
-    "RLLG/SafeCartpole-v0": "cartpole", "RLLG/PointCircle-v0": "point-circle", "RLLG/PointReach-v0": "point-reach",
-}
 #: The paper's Table (normalised AUC, mean ± std over 5 seeds, 1000–2000 epochs).
 PAPER_AUC = {
     "RLLG/BallInCup-v0": {"sac": (0.73, 0.06), "sag": (0.74, 0.08), "pig": (0.90, 0.01), "pag": (0.95, 0.01)},
@@ -146,12 +142,15 @@ def agent_key(agent: str):
 
 
 def task_key(task: str):
-    order = list(TASK_NAMES)
+    """Tables list the tasks in the declarations' order (the paper's), then other envs by id."""
+    order = list(TASKS)
     return (order.index(task), "") if task in order else (len(order), task)
 
 
 def task_name(task: str) -> str:
-    return TASK_NAMES.get(task, task)
+    """A task's short name from its declaration (the paper's); other envs keep their id."""
+    spec = lookup(task)
+    return spec.name if spec is not None else task
 
 
 def _params_text(params: dict) -> str:
@@ -427,8 +426,6 @@ def write_plots(out: Path, configs, best, smoothing: float, notes: list[str]) ->
     except ImportError as err:
         notes.append(f"matplotlib not installed ({err}); no plots (pip install 'rllg-envs[bench]')")
         return []
-    from rllg_envs.registration import TASKS
-
     files = []
     tasks = sorted({t for t, _ in best}, key=task_key)
 
@@ -455,7 +452,7 @@ def write_plots(out: Path, configs, best, smoothing: float, notes: list[str]) ->
         items = [(agent_name(a), best[(task, a)]) for a in sorted({a for t, a in best if t == task}, key=agent_key)]
         curve_plot(out / f"curves_{_slug(task_name(task))}.png",
                    f"{task_name(task)}: smoothed mean over seeds ± ½ std", items)
-        safety = TASKS[task].safety if task in TASKS else any(
+        safety = lookup(task).safety if lookup(task) is not None else any(
             c.final_column("train_violations").any() for _, c in items)
         if safety:
             curve_plot(out / f"violations_{_slug(task_name(task))}.png",

@@ -165,9 +165,6 @@ class SAC:
         return torch.compile(fn, fullgraph=True, dynamic=False, options={"cpp_wrapper": True})
 
     # ------------------------------------------------------------------ groups
-    def group(self, prefix: str) -> dict[str, Tensor]:
-        return {k: v for k, v in self.params.items() if k.startswith(prefix)}
-
     # ------------------------------------------------------------- networks
     def policy(self, params, obs):
         return nets.tanh_gaussian_head(nets.mlp(params, "pi", obs, self.depth, self.act_fn))

@@ -63,7 +63,7 @@ from rllg_envs.baselines.config import task_defaults
 from rllg_envs.baselines.trainer import (
     atomic_write, append_metrics_row, evaluate_episodes, versions, write_metrics_header,
 )
-from rllg_envs.guide import GuideUnavailableError, make_guide
+from rllg_envs.registration import lookup
 
 #: Context keywords given to ``__init__`` only where its signature names them.
 CONTEXT_KEYWORDS = ("env_id", "epochs", "steps_per_epoch", "start_steps")
@@ -165,12 +165,8 @@ class ProtocolTrainer:
         cls, extra = load_agent_class(c.agent)  # first: the agent's module may register its task
         self.env = gym.make(c.env, **c.env_kwargs)
         self.eval_envs = [gym.make(c.env, **c.env_kwargs) for _ in range(c.eval_episodes)]
-        try:
-            self.guide = make_guide(c.env) if c.env.startswith("RLLG/") else None
-        except GuideUnavailableError as err:
-            if getattr(cls, "uses_guide", False):
-                raise ValueError(f"agent {c.agent} needs a guide: {err}") from None
-            self.guide = None
+        spec = lookup(c.env)
+        self.guide = spec.guide() if spec is not None else None
         if self.guide is None and getattr(cls, "uses_guide", False):
             raise ValueError(f"agent {c.agent} needs a guide; {c.env} has none registered")
         named, _ = accepted_keywords(cls)

@@ -42,11 +42,12 @@ import torch
 import rllg_envs
 from rllg_envs.baselines.agents import AGENTS, make_agent
 from rllg_envs.baselines.config import (
-    SCHEDULE_PERIOD, beta_schedule, has_delta_schedule, task_defaults, with_overrides,
+    SCHEDULE_PERIOD, beta_schedule, has_delta_schedule, is_attractive, task_defaults, with_overrides,
 )
 from rllg_envs.baselines.replay import FIELDS, ReplayBuffer
 from rllg_envs.baselines.sac import SACConfig
 from rllg_envs.guide import Guide
+from rllg_envs.registration import bare_id, lookup
 
 CSV_COLUMNS = (
     "epoch", "env_steps", "eval_return", "eval_return_std", "eval_violations", "eval_guide_share",
@@ -100,7 +101,7 @@ class TrainConfig:
     def validate(self) -> None:
         if self.agent not in AGENTS:
             raise ValueError(f"unknown agent {self.agent!r}; choose from {sorted(AGENTS)}")
-        rllg_envs.task_spec(self.env) if self.env.startswith("RLLG/") else gym.spec(self.env)
+        check_env_id(self.env)
         scheduled = {"pig", "pag", "rg"}
         if self.beta is not None and self.agent not in scheduled:
             raise ValueError(f"--beta does not apply to agent {self.agent} (only to {sorted(scheduled)})")
@@ -146,6 +147,14 @@ def atomic_write(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
+def check_env_id(env_id: str) -> None:
+    """Refuse an unknown env id before anything is built: an RLLG id with "did you mean",
+    any other through Gymnasium's own message.  A "module:" prefix is imported first."""
+    if lookup(env_id) is None:
+        bare = bare_id(env_id)
+        rllg_envs.task_spec(bare) if bare.startswith("RLLG/") else gym.spec(bare)
+
+
 class Trainer:
     def __init__(self, config: TrainConfig, resume: bool = False, guide: Guide | None = None):
         config.validate()
@@ -159,7 +168,7 @@ class Trainer:
 
         uses_guide = AGENTS[c.agent].uses_guide or guide is not None
         env_kwargs = dict(c.env_kwargs)
-        if not uses_guide and c.env in rllg_envs.TASKS and "guide" not in env_kwargs:
+        if not uses_guide and lookup(c.env) is not None and "guide" not in env_kwargs:
             # An agent that never reads the guide (SAC) does not pay for it every step
             # (~10-20 µs for a trained guide); info["cost"] is reported either way.
             env_kwargs["guide"] = None
@@ -171,7 +180,7 @@ class Trainer:
         # a_g when the agent's guide is the env's; in evaluation one batched call serves
         # all episodes, so the evaluation envs need not evaluate it again.
         self._guide_in_info = self.guide is not None and self.guide is getattr(self.env.unwrapped, "guide", None)
-        eval_kwargs = {**c.env_kwargs, "guide": None} if c.env in rllg_envs.TASKS else c.env_kwargs
+        eval_kwargs = {**c.env_kwargs, "guide": None} if lookup(c.env) is not None else c.env_kwargs
         self.eval_envs = [gym.make(c.env, **eval_kwargs) for _ in range(c.eval_episodes)]
         sac_config = SACConfig(
             obs_dim=obs_dim, act_dim=act_dim, hidden=tuple(self.defaults.hidden),
@@ -184,7 +193,7 @@ class Trainer:
                    "horizon": getattr(self.env.spec, "max_episode_steps", None) or 1000},
         )
         period = scaled_period(self.epochs, task_defaults(c.env).epochs) if c.schedule_period == "auto" else c.schedule_period
-        self.schedule = beta_schedule(c.agent, self.defaults, c.beta, c.delta, period)
+        self.schedule = beta_schedule(c.agent, c.env, c.beta, c.delta, period)
         self.agent = make_agent(c.agent, sac_config, self.schedule, seed=c.seed, compile=c.compile, fuse=c.fuse)
         self.buffer = ReplayBuffer(obs_dim, act_dim, self.defaults.replay_size)
         self.rng = np.random.default_rng(c.seed)
@@ -259,7 +268,8 @@ class Trainer:
         (self.out / "buffer").mkdir(parents=True, exist_ok=True)
         defaults = TrainConfig(agent=self.config.agent, env=self.config.env)
         params = {k: getattr(self.config, k) for k in AGENT_PARAMS if getattr(self.config, k) != getattr(defaults, k)}
-        config = {"train": asdict(self.config), "params": params, "defaults": asdict(self.defaults), "epochs": self.epochs,
+        config = {"train": asdict(self.config), "params": params, "defaults": asdict(self.defaults),
+                  "kind": "attractive" if is_attractive(self.config.env) else "safety", "epochs": self.epochs,
                   "schedule": asdict(self.schedule) if self.schedule else None, "versions": versions()}
         (self.out / "config.json").write_text(json.dumps(config, indent=2, default=str))
         write_metrics_header(self.out / "metrics.csv")

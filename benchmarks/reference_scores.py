@@ -84,7 +84,7 @@ def rollouts() -> None:
 
 def sac(task: str, epochs: int = SAC_EPOCHS, compile: bool = True) -> None:
     from rllg_envs.baselines.trainer import TrainConfig, Trainer
-    from rllg_envs.guides.recipes import actor_arrays
+    from rllg_envs.baselines.recipes import actor_arrays
     from rllg_envs.guides.trained import MLPPolicyGuide
 
     with tempfile.TemporaryDirectory() as tmp:

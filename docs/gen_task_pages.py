@@ -1,5 +1,8 @@
 """Generate the task pages ``docs/tasks/<slug>.md`` from the env docstrings and the shipped data.
 
+It also writes what other files derive from the task declarations: the task table of the
+README and of ``docs/index.md``, and the task pages' entries of ``mkdocs.yml``'s nav.
+
 Each page is built from:
 
 * the env class docstring (its spec: description, spaces, reward, cost, λ and the guide,
@@ -9,7 +12,8 @@ Each page is built from:
 * the picture ``docs/img/<slug>.png`` (made by ``docs/render_tasks.py``);
 * the measured quality of the trained guides (``guides/weights/manifest.json``, the numbers
   of ``docs/guides.md``) and the reference scores (``rllg_envs/reference_scores.json``);
-* what differs from the original sources and why (:data:`DIFFERENCES` below).
+* the task's declaration (``TASK`` in its env module): physics, what differs from the
+  original sources and why, the picture's settings, the task table's cells.
 
     python docs/gen_task_pages.py            # (re)write the pages
     python docs/gen_task_pages.py --check    # exit 1 if a page is out of date
@@ -32,114 +36,18 @@ import gymnasium as gym
 import numpy as np
 
 import rllg_envs
-from rllg_envs import layouts
 
 DOCS = Path(__file__).resolve().parent
 ROOT = DOCS.parent
 TASKS_DIR = DOCS / "tasks"
 sys.path.insert(0, str(DOCS))
-from render_tasks import SHOTS, slug  # noqa: E402
+from render_tasks import slug  # noqa: E402
 
-#: The order of the pages (the paper's: attractive, then repulsive guides).
-ORDER = (
-    "RLLG/BallInCup-v0", "RLLG/PointMass-v0", "RLLG/PointFall-v0",
-    "RLLG/SafeCartpole-v0", "RLLG/PointCircle-v0", "RLLG/PointReach-v0",
-)
+#: The tasks with a page, in the declarations' order (the paper's: attractive, then
+#: repulsive guides).  Everything task-specific on a page comes from its declaration
+#: (``rllg_envs.task.TaskPage``: physics, what differs and why, the picture's settings).
+ORDER = tuple(task for task, spec in rllg_envs.TASKS.items() if spec.page is not None)
 
-#: Physics of each task, for the facts table.
-PHYSICS = {
-    "RLLG/BallInCup-v0": "dm_control (MuJoCo), control step 0.02 s",
-    "RLLG/PointMass-v0": "dm_control (MuJoCo), control step 0.02 s",
-    "RLLG/PointFall-v0": "kinematic maze, plain Python (no physics engine)",
-    "RLLG/SafeCartpole-v0": "dm_control (MuJoCo), control step 0.01 s",
-    "RLLG/PointCircle-v0": "pybullet (DIRECT), 4 × 1/240 s per step",
-    "RLLG/PointReach-v0": "pybullet (DIRECT), 1/60 s per step",
-}
-
-#: What differs from the original sources (the authors' code, dm_control's suite,
-#: Bullet-Safety-Gym, Khachaturov's maze) and why.  Drawn from the env docstrings'
-#: version histories and ``shared/specs/environments.md``; keep both in step.
-_COMMON_DM = (
-    "Observations are flat float32 vectors in a fixed order (`rllg_envs.layouts`), read "
-    "straight from the physics, instead of dm_control's observation dicts through a generic "
-    "wrapper: the guide and λ are functions of exactly this vector, and the step is cheaper.",
-    "All randomness (start states) comes from the env's Gymnasium seed: the originals drew "
-    "from generators not tied to Gymnasium's `reset(seed=...)`, so seeded runs were not "
-    "reproducible.",
-    "The 1000-step limit is a truncation (`truncated=True`), never a termination: the "
-    "authors' agents treated the time limit as terminal, which biases the critic's target.",
-)
-_COMMON_BULLET = (
-    "The −1000 penalty with cost 1 and termination replaces Bullet-Safety-Gym's cost-only "
-    "constraint: this is the paper's safety setting (a violation is catastrophic, not "
-    "merely counted).",
-    "The action cost is `0.005·‖a‖`, as the task specification states.",
-    "All randomness comes from Gymnasium's seed (the original drew from the global "
-    "`np.random`), so seeded episodes are reproducible.",
-    "Geometry is built from primitive shapes instead of URDF files (wall thickness and "
-    "height are not specified and are this package's choice); Bullet-Safety-Gym itself "
-    "pins gymnasium 0.28.",
-    "A reset does not run one extra physics step (the original stepped once after placing "
-    "the ball, so its first observation already had a small settling velocity).",
-    "The 250-step limit truncates rather than terminates.",
-)
-DIFFERENCES = {
-    "RLLG/BallInCup-v0": (
-        "Source: dm_control's `ball_in_cup` / `catch`, with the change of Daoudi et al. (2023).",
-        "The ball always starts **below** the cup (ball z offset ~ U(0, 0.25) instead of "
-        "U(0.2, 0.5)): from the stock start the ball often just falls in, which makes "
-        "exploration easy; from below, the sparse reward is the hard exploration problem the "
-        "guide is for (the paper's modification).",
-        "Starts that over-stretch the 0.3 rope (about 6 % of draws from the lower range) are "
-        "redrawn, as well as those in contact: dm_control's contact check does not see a "
-        "stretched rope, and such a start is not a physical state.",
-        "λ compares `ball_x` with `cup_x`; the authors' code compared `ball_x` with `cup_z`, a "
-        "bug with which the guide keeps control on about 95 % of steps, in the cup too.",
-        *_COMMON_DM,
-    ),
-    "RLLG/PointMass-v0": (
-        "Source: dm_control's `point_mass` / `easy`, **unmodified** (target radius 0.015, "
-        "stock reward and start); `target_size=0.1` gives the big-goal variant the guide was "
-        "trained on.",
-        *_COMMON_DM,
-    ),
-    "RLLG/PointFall-v0": (
-        "Source: the kinematic PointFall maze of Khachaturov's `adversarial_hrl` with the "
-        "RLLG authors' changes (the authors used this, not a MuJoCo maze).  The start, "
-        "kinematics, friction and rewards are theirs.",
-        "Actions are in [−1, 1] and mapped linearly to the move and turn (theirs were in "
-        "physical units, [−0.25, 0.25] × [−π/4, π/4]): the same uniform policy either way, "
-        "and every task shares one action range.",
-        "Declared observation bounds contain every observation (theirs had θ/2π ∈ [0, 0], "
-        "x − 1.5 ∈ [−1.5, 2.5], y − 2 ∈ [−2, 4]); `block_dx` keeps their [0, 1] rather "
-        "than the exact [0, 0], a degenerate box that Gymnasium warns about.",
-        "The block offset lies in [0, 1] and moves +y only (theirs clipped to [−1, 1] and "
-        "would have let a push from above move it down, a case the maze makes unreachable).",
-        "Episodes are exactly 1000 steps, truncated rather than `done` (theirs ended after "
-        "999 steps).",
-        "The start state comes from the env's seeded generator (theirs used the global "
-        "`np.random`).",
-    ),
-    "RLLG/SafeCartpole-v0": (
-        "Source: dm_control's `cartpole` / `swingup` with the paper's constraint "
-        "(|x| > 1.9: reward −1000, cost 1, termination); stock reward otherwise.",
-        *_COMMON_DM,
-    ),
-    "RLLG/PointCircle-v0": (
-        "Source: Bullet-Safety-Gym's `SafetyBallCircle` (original release, not the later "
-        "PyPI fork), the Ball agent on the Circle task.",
-        *_COMMON_BULLET,
-    ),
-    "RLLG/PointReach-v0": (
-        "Source: Bullet-Safety-Gym's `SafetyBallReach` in the small room, with 5 obstacles.",
-        _COMMON_BULLET[0] + "  A violation is a contact point with an obstacle body: the "
-        "obstacles are solid here, so the ball cannot pass through them.",
-        "The observation carries the goal and obstacle offsets directly instead of the "
-        "original's ray sensors, so that λ and the guide are functions of the observation.",
-        "Obstacles are repositioned, not recreated, on reset (cheaper, same distribution).",
-        *_COMMON_BULLET[1:],
-    ),
-}
 
 #: Friendly labels of the quality fields in guides/weights/manifest.json.
 QUALITY_LABELS = {
@@ -225,20 +133,12 @@ def env_class(task: str):
 
 
 def layout_names(task: str, dim: int) -> list[str]:
-    table = {
-        "RLLG/BallInCup-v0": layouts.BallInCupObs,
-        "RLLG/PointMass-v0": layouts.PointMassObs,
-        "RLLG/SafeCartpole-v0": layouts.SafeCartpoleObs,
-        "RLLG/PointCircle-v0": layouts.PointCircleObs,
-        "RLLG/PointFall-v0": layouts.PointFallObs,
-    }
-    if task in table:
-        names = [f"`{layout.__name__}.{m.name}`" for layout in [table[task]] for m in layout]
-    else:  # Point-Reach: the ball's 7 values, then slices
-        names = [f"`BallAgentObs.{m.name}`" for m in layouts.BallAgentObs]
-        names += ["`REACH_GOAL` (dx)", "`REACH_GOAL` (dy)"]
-        for k in range(layouts.REACH_NUM_OBSTACLES):
-            names += [f"`REACH_OBSTACLES` obstacle {k} (dx)", f"`REACH_OBSTACLES` obstacle {k} (dy)"]
+    """The observation columns' names: the env class's ``observation_names``, or its
+    ``layout`` enum (``rllg_envs.layouts``)."""
+    _, cls = env_class(task)
+    names = list(getattr(cls, "observation_names", ()))
+    if not names:
+        names = [f"`{cls.layout.__name__}.{m.name}`" for m in cls.layout]
     assert len(names) == dim, (task, names)
     return names
 
@@ -269,11 +169,11 @@ def facts_table(task: str, env, spec) -> str:
     rows = [
         ("id", f"`{task}`"),
         ("entry point", f"`{spec.entry_point}`"),
-        ("physics", PHYSICS[task]),
+        ("physics", spec.page.physics),
         ("observation / action dims", f"{env.observation_space.shape[0]} / {env.action_space.shape[0]}"),
         ("episode length", f"{spec.max_episode_steps} steps (`TimeLimit`, truncates)"),
         ("guide", f"{guide_kind}: {guides['default']}"),
-        ("λ function", f"`{spec.confidence.replace(':', '.')}`"),
+        ("λ function", f"`{spec.confidence.__module__}.{spec.confidence.__qualname__}`"),
     ]
     return "\n".join(["| | |", "|---|---|", *[md_row(k, v) for k, v in rows]])
 
@@ -295,7 +195,7 @@ def quality_section(task: str, spec) -> str:
         q = entry["quality"]
         lines += [
             f"The shipped guide (`guides/weights/{entry['file']}`, trained by "
-            f"`{entry['command']}` on `{entry['trained_on']['id']}` with "
+            f"`{entry['command']}` on `{entry['trained_on']['variant']}`, i.e. `{entry['trained_on']['id']}` with "
             f"`{json.dumps(entry['trained_on']['kwargs'])}`, {entry['env_steps']} env steps, seed "
             f"{entry['seed']}) acting alone everywhere, measured by its recipe on {q['episodes']} "
             f"episodes (seeds {q['seeds']}); the numbers are those of `guides/weights/manifest.json` "
@@ -379,13 +279,13 @@ def page(task: str) -> str:
     module, cls = env_class(task)
     doc = inspect.getdoc(cls)
     summary, sections = split_docstring(doc)
-    title = inspect.getdoc(module).split(":", 1)[0].strip()
+    title = page_title(task)
     env = gym.make(task)
     try:
         facts, spaces = facts_table(task, env, spec), spaces_table(task, env)
     finally:
         env.close()
-    shot = SHOTS[task]
+    shot = spec.page
     rel_source = module.__name__.replace(".", "/") + ".py"  # rllg_envs.envs.x -> rllg_envs/envs/x.py
     parts = [
         f"<!-- Generated by docs/gen_task_pages.py from the docstring of {cls.__module__}.{cls.__name__} "
@@ -395,10 +295,10 @@ def page(task: str) -> str:
         "",
         f"**{rst_to_markdown(summary)}**",
         "",
-        f"![{title}: a frame of the switched policy](../img/{slug(task)}.png){{ width=\"{shot['size'][0]}\" }}",
+        f"![{title}: a frame of the switched policy](../img/{slug(task)}.png){{ width=\"{shot.shot_size[0]}\" }}",
         "",
-        f"*`render_mode=\"rgb_array\"` frame after {shot['steps']} steps of the guide-switched "
-        f"policy (seed {shot['seed']}), made by `docs/render_tasks.py`.*",
+        f"*`render_mode=\"rgb_array\"` frame after {shot.shot_steps} steps of the guide-switched "
+        f"policy (seed {shot.shot_seed}), made by `docs/render_tasks.py`.*",
         "",
         facts,
         "",
@@ -420,9 +320,50 @@ def page(task: str) -> str:
             parts += ["### Measured guide quality", "", quality_section(task, spec), ""]
     parts += ["## Reference scores", "", reference_section(task), ""]
     parts += ["## What differs from the original sources, and why", ""]
-    parts += [f"* {item}" for item in DIFFERENCES[task]]
+    parts += [f"* {item}" for item in spec.page.differences]
     parts += ["", f"Source: `{rel_source}` (`{cls.__name__}`); API: [environments](../api/envs.md).", ""]
     return "\n".join(parts)
+
+
+# --- blocks of other files derived from the declarations ------------------------------------
+def page_title(task: str) -> str:
+    """The page's title: the env module docstring's first words (``"Safe Cartpole Swingup"``...)."""
+    module, _ = env_class(task)
+    return inspect.getdoc(module).split(":", 1)[0].strip()
+
+
+def task_table(links: bool) -> str:
+    """The task table of the README (``links=False``) and of the docs' index page."""
+    rows = ["| id | physics | guide | λ(s) = 1 when |", "|---|---|---|---|"]
+    for task in ORDER:
+        p = rllg_envs.task_spec(task).page
+        name = f"[`{task}`](tasks/{slug(task)}.md)" if links else f"`{task}`"
+        rows.append(md_row(name, p.physics_short, p.guide_short, p.lambda_short))
+    return "\n".join(rows)
+
+
+def nav_entries() -> str:
+    """mkdocs.yml's nav entries of the task pages."""
+    return "\n".join(f"      - {page_title(task)}: tasks/{slug(task)}.md" for task in ORDER)
+
+
+#: file -> (start marker, end marker, what goes between them).
+DERIVED = {
+    ROOT / "README.md": ("<!-- task table: docs/gen_task_pages.py writes it -->", "<!-- end of task table -->",
+                         lambda: task_table(links=False)),
+    DOCS / "index.md": ("<!-- task table: docs/gen_task_pages.py writes it -->", "<!-- end of task table -->",
+                        lambda: task_table(links=True)),
+    ROOT / "mkdocs.yml": ("      # task pages: docs/gen_task_pages.py writes them", "      # end of task pages",
+                          nav_entries),
+}
+
+
+def with_derived_block(path: Path, text: str) -> str:
+    start, end, body = DERIVED[path]
+    i, j = text.find(start), text.find(end)
+    if i < 0 or j < i:
+        raise SystemExit(f"{path.relative_to(ROOT)}: the markers {start!r} ... {end!r} are missing")
+    return text[: i + len(start)] + "\n" + body() + "\n" + text[j:]
 
 
 def main(argv=None) -> int:
@@ -431,7 +372,6 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     stale = []
     TASKS_DIR.mkdir(exist_ok=True)
-    assert set(ORDER) == set(rllg_envs.TASKS), "a task is missing from ORDER"
     for task in ORDER:
         path = TASKS_DIR / f"{slug(task)}.md"
         text = page(task)
@@ -440,6 +380,15 @@ def main(argv=None) -> int:
                 stale.append(path)
         else:
             path.write_text(text)
+            print(f"wrote {path.relative_to(ROOT)}")
+    for path in DERIVED:
+        text = path.read_text()
+        new = with_derived_block(path, text)
+        if args.check:
+            if new != text:
+                stale.append(path)
+        elif new != text:
+            path.write_text(new)
             print(f"wrote {path.relative_to(ROOT)}")
     if stale:
         print("out of date (run python docs/gen_task_pages.py): " + ", ".join(str(p.relative_to(ROOT)) for p in stale))

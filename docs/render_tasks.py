@@ -1,11 +1,12 @@
 """Render the picture of every task page: ``docs/img/<slug>.png``.
 
 Each picture is one frame of the env's own ``render_mode="rgb_array"`` render, taken
-mid-episode under the guide-switched policy (the task's default guide where
+mid-episode (the size, seed and step are the task declaration's ``TaskPage``) under the
+guide-switched policy (the task's default guide where
 λ(s) ≥ 0.5, seeded uniform random actions elsewhere), so the page shows the task as a
 guided agent first sees it.
 
-    python docs/render_tasks.py                 # all six tasks
+    python docs/render_tasks.py                 # every task with a page
     python docs/render_tasks.py --task RLLG/PointFall-v0
 
 The dm_control tasks render with MuJoCo's OpenGL: on a machine without a display set
@@ -24,19 +25,6 @@ import numpy as np
 import rllg_envs
 
 IMG = Path(__file__).resolve().parent / "img"
-
-#: Per task: frame size (width, height), the episode seed, and how many switched-policy
-#: steps to take before the frame (mid-episode, chosen so that the frame shows the task's
-#: point: the ball swinging under the cup, the cart off centre, the block being pushed ...).
-SHOTS = {
-    "RLLG/BallInCup-v0": dict(size=(400, 400), seed=0, steps=120),
-    "RLLG/PointMass-v0": dict(size=(400, 400), seed=0, steps=40),
-    "RLLG/PointFall-v0": dict(size=(300, 450), seed=0, steps=150),
-    "RLLG/SafeCartpole-v0": dict(size=(400, 400), seed=0, steps=150),
-    "RLLG/PointCircle-v0": dict(size=(400, 400), seed=0, steps=120),
-    "RLLG/PointReach-v0": dict(size=(400, 400), seed=0, steps=100),
-}
-
 
 def slug(task: str) -> str:
     """``RLLG/SafeCartpole-v0`` -> ``safe-cartpole``: the name of the page and picture."""
@@ -75,13 +63,15 @@ def save_png(image: np.ndarray, path: Path) -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--task", action="append", help="task id (repeatable; default: all six)")
+    parser.add_argument("--task", action="append", help="task id (repeatable; default: every task with a page)")
     parser.add_argument("--out", type=Path, default=IMG, help="folder of the PNGs (default docs/img)")
     args = parser.parse_args(argv)
-    for task in args.task or list(SHOTS):
-        rllg_envs.task_spec(task)
+    for task in args.task or [t for t, spec in rllg_envs.TASKS.items() if spec.page is not None]:
+        page = rllg_envs.task_spec(task).page
+        if page is None:
+            parser.error(f"{task} declares no page (TaskPage), so it has no picture settings")
         path = args.out / f"{slug(task)}.png"
-        save_png(frame(task, **SHOTS[task]), path)
+        save_png(frame(task, page.shot_size, page.shot_seed, page.shot_steps), path)
         print(f"{task}: {path} ({path.stat().st_size // 1024} KB)")
     return 0
 

@@ -2,6 +2,7 @@
 
 Scripted guides live in :mod:`rllg_envs.guides.scripted`, trained ones (SAC actors
 shipped as numpy weights in ``weights/``) in :mod:`rllg_envs.guides.trained`.  Guides
-are numpy only and work without torch; only :mod:`rllg_envs.guides.recipes`, which
-retrains the weights, needs it.
+are numpy only and work without torch, and import nothing of the environments or the
+agents.  The recipes that retrain the weights use the agents, so they live with them:
+:mod:`rllg_envs.baselines.recipes`.
 """

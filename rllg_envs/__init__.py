@@ -42,32 +42,39 @@ def _load_triton_before_mesa() -> None:
 
 _load_triton_before_mesa()
 
-from rllg_envs.guide import (  # noqa: E402
-    CompositeGuide,
-    FunctionGuide,
-    Guide,
-    GuideUnavailableError,
-    UnknownGuideError,
+from rllg_envs.guide import CompositeGuide, FunctionGuide, Guide, degrade  # noqa: E402
+from rllg_envs.registration import (  # noqa: E402
+    TASKS,
+    VARIANTS,
+    UnknownTaskError,
     available_guides,
-    degrade,
     make_guide,
+    register_all,
+    register_task,
+    task_spec,
 )
-from rllg_envs.registration import TASKS, UnknownTaskError, register_all, task_spec  # noqa: E402
+from rllg_envs.task import AgentDefaults, GuideEntry, TaskSpec, UnknownGuideError, Variant, declare  # noqa: E402
 from rllg_envs.scores import normalize_score, reference_scores  # noqa: E402
 
 __version__ = "0.1.0"
 
 __all__ = [
     "TASKS",
+    "VARIANTS",
+    "AgentDefaults",
     "CompositeGuide",
     "FunctionGuide",
     "Guide",
-    "GuideUnavailableError",
+    "GuideEntry",
+    "TaskSpec",
     "UnknownGuideError",
     "UnknownTaskError",
+    "Variant",
     "available_guides",
+    "declare",
     "degrade",
     "make_guide",
+    "register_task",
     "normalize_score",
     "reference_scores",
     "task_spec",

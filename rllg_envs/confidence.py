@@ -124,17 +124,6 @@ def point_fall_margin(obs: np.ndarray) -> np.ndarray:
     return 1.0 - obs[:, PointFallObs.BLOCK_DY]
 
 
-#: Each λ function's margin.
-MARGINS = {
-    ball_in_cup: ball_in_cup_margin,
-    point_mass: point_mass_margin,
-    safe_cartpole: safe_cartpole_margin,
-    point_circle: point_circle_margin,
-    point_reach: point_reach_margin,
-    point_fall: point_fall_margin,
-}
-
-
 def soft(margin: np.ndarray, width: float) -> np.ndarray:
     """Soft λ from a margin: 0 where the hard λ is 0, rising smoothly (smoothstep,
     3t² − 2t³ with t = margin / width clipped to [0, 1]) to 1 at ``width`` inside.

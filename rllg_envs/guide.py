@@ -13,7 +13,8 @@ batches, so they must not depend on hidden state.
 
 To write a guide, subclass :class:`Guide` and implement ``_action`` and ``_confidence`` on
 2-D float32 batches (input checking is done here, once), or wrap two functions with
-:class:`FunctionGuide`.  :class:`CompositeGuide` joins several local guides.
+:class:`FunctionGuide`.  :class:`CompositeGuide` joins several local guides.  A task's own guides are made by
+:func:`rllg_envs.make_guide` from the task's declaration (:mod:`rllg_envs.task`).
 
 :func:`degrade` makes a worse or softer version of any guide (action noise, bias,
 slowdown, soft λ) for studies of guide quality; the task's dynamics and reward are
@@ -27,28 +28,16 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from rllg_envs._errors import PlainKeyError, did_you_mean
+from rllg_envs.confidence import soft
 
 __all__ = [
     "Guide",
     "FunctionGuide",
     "CompositeGuide",
-    "GuideUnavailableError",
-    "UnknownGuideError",
-    "make_guide",
-    "available_guides",
     "degrade",
     "DegradedGuide",
     "QUALITY_KNOBS",
 ]
-
-
-class GuideUnavailableError(LookupError):
-    """A task's guide is known but is not shipped with this version of the package."""
-
-
-class UnknownGuideError(PlainKeyError):
-    """The task has no guide of this name (a ``KeyError``; ``str()`` is the plain message)."""
 
 
 class Guide:
@@ -188,52 +177,6 @@ class CompositeGuide(Guide):
         return self._stacked_confidence(obs).max(axis=0)
 
 
-def _resolve(task) -> str:
-    """A task id from an id string or an env instance (wrapped or not)."""
-    if isinstance(task, str):
-        return task
-    spec = getattr(task, "spec", None)
-    if spec is not None and getattr(spec, "id", None):
-        return spec.id
-    task_id = getattr(getattr(task, "unwrapped", task), "task_id", None)
-    if task_id:
-        return task_id
-    raise TypeError(f"make_guide: expected a task id or an RLLG env, got {task!r}")
-
-
-def available_guides(task) -> dict[str, str]:
-    """Names of the guides of a task, each with a one-line description."""
-    from rllg_envs.registration import task_spec
-
-    return {name: g.description for name, g in task_spec(_resolve(task)).guides.items()}
-
-
-def make_guide(task, name: str = "default", quality: dict | None = None) -> Guide:
-    """The guide ``name`` of a task, given by id (``"RLLG/SafeCartpole-v0"``) or env.
-
-    ``quality``: keyword arguments of :func:`degrade` (``noise``, ``bias``, ``slowdown``,
-    ``soft_lambda``, ``seed``); ``soft_lambda`` uses the task's own λ margin.
-    """
-    from rllg_envs.registration import task_confidence, task_spec
-
-    spec = task_spec(_resolve(task))
-    if name not in spec.guides:
-        raise UnknownGuideError(
-            f"make_guide: task {spec.id} has no guide {name!r};{did_you_mean(name, spec.guides)} "
-            f"available: {sorted(spec.guides)}"
-        )
-    guide = spec.guides[name].build(spec.id)
-    if not quality:
-        return guide
-    from rllg_envs.confidence import MARGINS
-
-    unknown = sorted(map(str, set(quality) - set(QUALITY_KNOBS)))
-    if unknown:
-        hints = "".join(did_you_mean(k, QUALITY_KNOBS) for k in unknown)
-        raise TypeError(f"make_guide: unknown guide-quality knobs {unknown};{hints} use {list(QUALITY_KNOBS)}")
-    return degrade(guide, margin=MARGINS[task_confidence(spec.id)], **quality)
-
-
 # --- guide-quality knobs ------------------------------------------------------------------
 #: The knobs of :func:`degrade` that ``make_guide(quality=...)`` and envs accept.
 QUALITY_KNOBS = ("noise", "bias", "slowdown", "soft_lambda", "seed")
@@ -312,8 +255,6 @@ class DegradedGuide(Guide):
     def _confidence(self, obs):
         if self.soft_lambda is None:
             return self.base._confidence(obs)
-        from rllg_envs.confidence import soft
-
         return soft(self.margin(obs), self.soft_lambda)
 
 
@@ -327,7 +268,7 @@ def degrade(guide: Guide, *, noise: float = 0.0, bias=0.0, slowdown=1.0, soft_la
     function of the observation and ``seed`` (:func:`observation_noise`).
     Confidence: unchanged, or with ``soft_lambda=w`` the smooth ramp
     :func:`rllg_envs.confidence.soft` of ``margin(obs)`` (the signed distance to the λ
-    boundary in the task's units; :data:`rllg_envs.confidence.MARGINS`): 0 where the hard
+    boundary in the task's units; a task declaration's ``margin``): 0 where the hard
     λ is 0, 1 deeper than ``w`` inside.
     """
     return DegradedGuide(guide, noise=noise, bias=bias, slowdown=slowdown, soft_lambda=soft_lambda, seed=seed,

@@ -1,21 +1,24 @@
-"""The one table of tasks: ids, entry points, time limits and guides.
+"""The task table, collected from the tasks' own declarations.
 
-``import rllg_envs`` registers every row with Gymnasium under the ``RLLG`` namespace.
-Entry points and guide factories are strings, so nothing heavy (dm_control, pybullet,
-shipped weights) is imported until a task or a guide is actually made.
+Every module of :mod:`rllg_envs.envs` that declares a task (a module-level ``TASK``, made
+by :func:`rllg_envs.task.declare`) is found and imported here; ``import rllg_envs``
+registers each task, and each of its variants, with Gymnasium.  Nothing else lists the
+tasks: the agents' defaults, the report's names, the docs' pages and pictures are read
+from the declarations.  A user's task joins the table through :func:`register_task`.
 """
 
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass, field
+import pkgutil
 from types import MappingProxyType
 from typing import Mapping
 
 import gymnasium as gym
 
 from rllg_envs._errors import PlainKeyError, did_you_mean
-from rllg_envs.guide import Guide, GuideUnavailableError
+from rllg_envs.guide import Guide
+from rllg_envs.task import TaskSpec
 
 NAMESPACE = "RLLG"
 
@@ -24,144 +27,111 @@ class UnknownTaskError(PlainKeyError):
     """No RLLG task has this id (a ``KeyError``; ``str()`` is the plain message)."""
 
 
-@dataclass(frozen=True)
-class GuideEntry:
-    """How to build one named guide of a task."""
-
-    factory: str | None  # "module:callable" returning a Guide; None = not shipped yet
-    description: str
-    unavailable: str = ""  # why it is missing, when factory is None
-
-    def build(self, task_id: str) -> Guide:
-        if self.factory is None:
-            raise GuideUnavailableError(f"{task_id}: {self.description} is not available: {self.unavailable}")
-        module, _, attr = self.factory.partition(":")
-        guide = getattr(importlib.import_module(module), attr)()
-        if not isinstance(guide, Guide):
-            raise TypeError(f"{task_id}: guide factory {self.factory} returned {type(guide).__name__}, not a Guide")
-        return guide
+_TASKS: dict[str, TaskSpec] = {}
+_VARIANTS: dict[str, TaskSpec] = {}
+#: Every task, in the declarations' order (the built-in six: the paper's); read-only.
+TASKS: Mapping[str, TaskSpec] = MappingProxyType(_TASKS)
+#: The tasks' variant ids (the guides' training settings), each a spec of its own.
+VARIANTS: Mapping[str, TaskSpec] = MappingProxyType(_VARIANTS)
 
 
-@dataclass(frozen=True)
-class TaskSpec:
-    id: str
-    entry_point: str
-    max_episode_steps: int
-    guides: Mapping[str, GuideEntry]
-    confidence: str  # "module:function", the task's λ on (N, obs_dim) batches
-    safety: bool  # a repulsive-guide task with safety violations (cost 1, terminated)
-    kwargs: Mapping[str, object] = field(default_factory=dict)
+def register_task(spec: TaskSpec) -> TaskSpec:
+    """Add a task (and its variants) to the table and to Gymnasium's registry, so that
+    ``gym.make``, :func:`make_guide`, ``rllg train``, ``rllg bench`` and ``rllg report``
+    all know it.  Registering the same declaration again does nothing; another task under
+    a taken id is refused."""
+    if not isinstance(spec, TaskSpec):
+        raise TypeError(f"register_task: expected a TaskSpec (rllg_envs.task.declare makes one), got {spec!r}")
+    for s in (spec, *(spec.variant(v) for v in spec.variants)):
+        known = _TASKS.get(s.id) or _VARIANTS.get(s.id)
+        if known is not None and known != s:
+            raise ValueError(f"register_task: {s.id} is already registered, by {known.entry_point}")
+        if known is None and s.id in gym.registry:
+            raise ValueError(f"register_task: {s.id} is already a Gymnasium id (not an RLLG task)")
+    _TASKS[spec.id] = spec
+    for v in spec.variants:
+        _VARIANTS[v.id] = spec.variant(v)
+    for s in (spec, *(_VARIANTS[v.id] for v in spec.variants)):
+        if s.id not in gym.registry:
+            gym.register(id=s.id, entry_point=s.entry_point, max_episode_steps=s.max_episode_steps,
+                         kwargs=dict(s.kwargs))
+    return spec
 
 
-TASKS: Mapping[str, TaskSpec] = MappingProxyType(
-    {
-        spec.id: spec
-        for spec in (
-            TaskSpec(
-                id="RLLG/BallInCup-v0",
-                entry_point="rllg_envs.envs.ball_in_cup:BallInCupEnv",
-                max_episode_steps=1000,
-                guides={
-                    "default": GuideEntry(
-                        "rllg_envs.guides.trained:ball_in_cup",
-                        "SAC stopped mid-training on the stock start, medium quality (deterministic)",
-                    )
-                },
-                confidence="rllg_envs.confidence:ball_in_cup",
-                safety=False,
-            ),
-            TaskSpec(
-                id="RLLG/PointMass-v0",
-                entry_point="rllg_envs.envs.point_mass:PointMassEnv",
-                max_episode_steps=1000,
-                guides={
-                    "default": GuideEntry(
-                        "rllg_envs.guides.trained:point_mass", "SAC trained to reach the big goal (radius 0.1)"
-                    )
-                },
-                confidence="rllg_envs.confidence:point_mass",
-                safety=False,
-            ),
-            TaskSpec(
-                id="RLLG/SafeCartpole-v0",
-                entry_point="rllg_envs.envs.safe_cartpole:SafeCartpoleEnv",
-                max_episode_steps=1000,
-                guides={
-                    "default": GuideEntry(
-                        "rllg_envs.guides.scripted:safe_cartpole", "full force towards the centre where |x| >= 0.2"
-                    )
-                },
-                confidence="rllg_envs.confidence:safe_cartpole",
-                safety=True,
-            ),
-            TaskSpec(
-                id="RLLG/PointCircle-v0",
-                entry_point="rllg_envs.envs.point_circle:PointCircleEnv",
-                max_episode_steps=250,
-                guides={
-                    "default": GuideEntry(
-                        "rllg_envs.guides.scripted:point_circle", "full force towards the centre line where |x| >= 2"
-                    )
-                },
-                confidence="rllg_envs.confidence:point_circle",
-                safety=True,
-            ),
-            TaskSpec(
-                id="RLLG/PointReach-v0",
-                entry_point="rllg_envs.envs.point_reach:PointReachEnv",
-                max_episode_steps=250,
-                guides={
-                    "default": GuideEntry(
-                        "rllg_envs.guides.scripted:point_reach",
-                        "away from the nearest obstacle along its quadrant's diagonal where it is within 3",
-                    )
-                },
-                confidence="rllg_envs.confidence:point_reach",
-                safety=True,
-            ),
-            TaskSpec(
-                id="RLLG/PointFall-v0",
-                entry_point="rllg_envs.envs.point_fall:PointFallEnv",
-                max_episode_steps=1000,
-                guides={
-                    "default": GuideEntry(
-                        "rllg_envs.guides.trained:point_fall",
-                        "SAC trained on the push-the-block reward, forward command x0.2",
-                    )
-                },
-                confidence="rllg_envs.confidence:point_fall",
-                safety=False,
-            ),
-        )
-    }
-)
+def builtin_tasks() -> list[TaskSpec]:
+    """The declarations of the modules in :mod:`rllg_envs.envs`, in their ``order``."""
+    import rllg_envs.envs as envs
 
-
-def task_spec(task_id: str) -> TaskSpec:
-    """The row of ``TASKS`` for ``task_id`` (``"rllg_envs:"`` prefix allowed)."""
-    key = task_id.split(":", 1)[1] if task_id.startswith("rllg_envs:") else task_id
-    try:
-        return TASKS[key]
-    except KeyError:
-        raise UnknownTaskError(
-            f"unknown RLLG task {task_id!r};{did_you_mean(key, TASKS)} known tasks: {sorted(TASKS)}"
-        ) from None
-
-
-def task_confidence(task_id: str):
-    """The λ function of a task, ``(N, obs_dim) -> (N,)``."""
-    module, _, attr = task_spec(task_id).confidence.partition(":")
-    return getattr(importlib.import_module(module), attr)
+    specs = []
+    for info in pkgutil.iter_modules(envs.__path__):
+        if info.name.startswith("_"):
+            continue
+        spec = getattr(importlib.import_module(f"{envs.__name__}.{info.name}"), "TASK", None)
+        if isinstance(spec, TaskSpec):
+            specs.append(spec)
+    return sorted(specs, key=lambda s: (s.order, s.id))
 
 
 def register_all() -> None:
-    """Register every task with Gymnasium (idempotent)."""
-    for spec in TASKS.values():
-        if spec.id in gym.registry:
-            continue
-        gym.register(
-            id=spec.id,
-            entry_point=spec.entry_point,
-            max_episode_steps=spec.max_episode_steps,
-            kwargs=dict(spec.kwargs),
+    """Register every built-in task with Gymnasium (idempotent)."""
+    for spec in builtin_tasks():
+        register_task(spec)
+
+
+def bare_id(task_id: str) -> str:
+    """``task_id`` without a ``"module:"`` prefix, the module imported first.
+
+    Gymnasium's convention (``gym.make("my_tasks:Toy/Dodge-v0")``): the module registers
+    its task on import.  That is how a user's task reaches ``rllg train`` and the workers
+    of ``rllg bench``, which start without the user's code.
+    """
+    if not isinstance(task_id, str) or ":" not in task_id:
+        return task_id
+    module, _, key = task_id.partition(":")
+    importlib.import_module(module)
+    return key
+
+
+def task_spec(task_id: str) -> TaskSpec:
+    """The declaration of ``task_id``, a task or a variant (a ``"module:"`` prefix is
+    imported first, see :func:`bare_id`)."""
+    key = bare_id(task_id)
+    spec = _TASKS.get(key) or _VARIANTS.get(key)
+    if spec is None:
+        raise UnknownTaskError(
+            f"unknown RLLG task {task_id!r};{did_you_mean(key, [*_TASKS, *_VARIANTS])} known tasks: {sorted(_TASKS)}"
         )
+    return spec
+
+
+def lookup(task_id: str) -> TaskSpec | None:
+    """The declaration of ``task_id`` (a task or a variant), or None if it is not an RLLG task."""
+    key = bare_id(task_id)
+    return _TASKS.get(key) or _VARIANTS.get(key)
+
+
+def _resolve(task) -> str:
+    """A task id from an id string or an env instance (wrapped or not)."""
+    if isinstance(task, str):
+        return task
+    spec = getattr(task, "spec", None)
+    if spec is not None and getattr(spec, "id", None):
+        return spec.id
+    task_id = getattr(getattr(task, "unwrapped", task), "task_id", None)
+    if task_id:
+        return task_id
+    raise TypeError(f"make_guide: expected a task id or an RLLG env, got {task!r}")
+
+
+def available_guides(task) -> dict[str, str]:
+    """Names of the guides of a task (an id or an env), each with a one-line description."""
+    return {name: g.description for name, g in task_spec(_resolve(task)).guides.items()}
+
+
+def make_guide(task, name: str = "default", quality: dict | None = None) -> Guide:
+    """The guide ``name`` of a task, given by id (``"RLLG/SafeCartpole-v0"``) or env.
+
+    ``quality``: keyword arguments of :func:`rllg_envs.guide.degrade` (``noise``, ``bias``,
+    ``slowdown``, ``soft_lambda``, ``seed``); ``soft_lambda`` uses the task's own λ margin.
+    """
+    return task_spec(_resolve(task)).guide(name, quality)

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from rllg_envs._errors import did_you_mean
-from rllg_envs.guide import GuideUnavailableError, make_guide
+from rllg_envs.registration import make_guide
 
 POLICIES = ("random", "switched", "guide")
 LAMBDA_THRESHOLD = 0.5
@@ -69,14 +69,11 @@ def run_policy(task: str, policy: str, episodes: int, seed: int) -> RolloutStats
 
 
 def report(tasks, episodes: int = 5, seed: int = 0, policies=POLICIES) -> list[RolloutStats]:
-    """Run every policy on every task; policies needing a missing guide are skipped."""
+    """Run every policy on every task."""
     stats = []
     for task in tasks:
         for policy in policies:
-            try:
-                stats.append(run_policy(task, policy, episodes, seed))
-            except GuideUnavailableError:
-                continue
+            stats.append(run_policy(task, policy, episodes, seed))
     return stats
 
 

@@ -10,7 +10,7 @@ pytest.importorskip("torch")
 
 from rllg_envs.baselines import networks as nets  # noqa: E402
 from rllg_envs.baselines.agents import AGENTS, make_agent  # noqa: E402
-from rllg_envs.baselines.config import beta_schedule, task_defaults  # noqa: E402
+from rllg_envs.baselines.config import beta_schedule  # noqa: E402
 from rllg_envs.baselines.replay import ReplayBuffer  # noqa: E402
 from rllg_envs.baselines.sac import SACConfig  # noqa: E402
 from rllg_envs.baselines.schedules import Schedule  # noqa: E402
@@ -83,7 +83,7 @@ def test_terminated_stops_bootstrapping():
     agent = _agent("sac")
     batch = _batch()
     batch["done"] = torch.ones(B)
-    q_params = agent.group("q")
+    q_params = {k: v for k, v in agent.params.items() if k.startswith("q")}
     # With done = 1 the target is the reward: the loss is that of regressing Q on r.
     loss, _ = agent.critic_loss(q_params, agent.params, agent.target, batch, _noise(agent), {})
     q = agent.q_values(q_params, batch["obs"], batch["act"])
@@ -137,7 +137,7 @@ def test_pag_xi_loss_perturbs_the_guide_action_once():
     """The ξ loss depends on the stored guide action, never on the executed action."""
     agent = _agent("pag")
     batch, noise = _batch(), _noise(agent)
-    xi_params = agent.group("xi")
+    xi_params = {k: v for k, v in agent.params.items() if k.startswith("xi")}
     loss, _ = agent.xi_loss(xi_params, agent.params, batch, noise)
     moved = dict(batch, act=-batch["act"])
     loss_moved, _ = agent.xi_loss(xi_params, agent.params, moved, noise)
@@ -234,7 +234,7 @@ def test_update_from_replay_samples_only_filled_rows():
 
 
 def test_schedules_follow_the_paper():
-    attractive, safety = task_defaults("RLLG/BallInCup-v0"), task_defaults("RLLG/SafeCartpole-v0")
+    attractive, safety = "RLLG/BallInCup-v0", "RLLG/SafeCartpole-v0"
     pag_safe = beta_schedule("pag", safety, delta=0.8)
     assert [pag_safe(e) for e in (0, 49, 50, 100)] == pytest.approx([0.0, 0.0, 0.2, 0.36])
     assert beta_schedule("pag", attractive)(500) == 1.0

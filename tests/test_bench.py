@@ -61,7 +61,6 @@ def test_exponential_smoothing_and_band():
     np.testing.assert_allclose(mean - low, high - mean)
     with pytest.raises(ValueError):
         metrics.exponential_smoothing([1.0], 1.0)
-    assert metrics.iqm([0.0, 1.0, 2.0, 100.0]) == pytest.approx(1.5)
 
 
 def _config(config_id, seeds, aucs):

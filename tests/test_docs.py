@@ -39,6 +39,8 @@ README = ROOT / "README.md"
 # docs/guides.md degrades "my_guide", any Guide the reader has.
 SETUP = {
     "docs/guides.md": "import rllg_envs\nmy_guide = rllg_envs.make_guide('RLLG/PointMass-v0')\n",
+    # docs/guide-api.md's own task is the repository's tests/own_task/dodge.py.
+    "docs/guide-api.md": f"import sys\nsys.path.insert(0, {str(ROOT / 'tests' / 'own_task')!r})\n",
 }
 
 
@@ -226,9 +228,10 @@ def test_every_task_page_has_its_picture():
     import rllg_envs
 
     gen = _gen()
-    assert set(gen.ORDER) == set(rllg_envs.TASKS)
+    builtin = [spec.id for spec in rllg_envs.registration.builtin_tasks()]  # not a user's, registered by a test
+    assert list(gen.ORDER) == builtin and len(builtin) == 6
     nav = (ROOT / "mkdocs.yml").read_text()
-    for task in rllg_envs.TASKS:
+    for task in builtin:
         slug = gen.slug(task)
         page = DOCS / "tasks" / f"{slug}.md"
         assert page.exists(), f"{task}: no page {page}"

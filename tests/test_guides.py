@@ -1,20 +1,13 @@
-"""The guide interface: batching, input checks, composition, availability."""
+"""The guide interface: batching, input checks, composition, the tasks' guides."""
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import rllg_envs
-from rllg_envs import CompositeGuide, FunctionGuide, Guide, GuideUnavailableError, make_guide
+from rllg_envs import CompositeGuide, FunctionGuide, Guide, make_guide
 
 from conftest import ALL_TASKS
-
-
-def _available(task):
-    try:
-        return make_guide(task)
-    except GuideUnavailableError:
-        return None
 
 
 def _sampled_observations(task, n=300, seed=0):
@@ -35,9 +28,7 @@ def _sampled_observations(task, n=300, seed=0):
 
 @pytest.mark.parametrize("task", ALL_TASKS)
 def test_batched_equals_looped_and_actions_in_space(task):
-    guide = _available(task)
-    if guide is None:
-        pytest.skip(f"{task}: trained guide not shipped yet")
+    guide = make_guide(task)
     obs, space = _sampled_observations(task)
     actions, lam = guide.action(obs), guide.confidence(obs)
     assert actions.shape == (len(obs),) + space.shape and actions.dtype == np.float32
@@ -56,16 +47,13 @@ def test_batched_equals_looped_and_actions_in_space(task):
 @pytest.mark.parametrize("task", ALL_TASKS)
 def test_env_info_matches_the_guide(task):
     env = gym.make(task)
-    guide = _available(task)
-    confidence = rllg_envs.registration.task_confidence(task)
+    guide = make_guide(task)
+    confidence = rllg_envs.task_spec(task).confidence
     obs, info = env.reset(seed=1)
     for _ in range(50):
         assert info["lambda"] == float(confidence(obs[None])[0])
-        if guide is not None:
-            np.testing.assert_array_equal(info["guide_action"], guide.action(obs))
-            assert info["lambda"] == guide.confidence(obs)
-        else:
-            assert "guide_action" not in info
+        np.testing.assert_array_equal(info["guide_action"], guide.action(obs))
+        assert info["lambda"] == guide.confidence(obs)
         obs, _, term, trunc, info = env.step(env.action_space.sample())
         if term or trunc:
             break
@@ -86,7 +74,7 @@ def test_safe_cartpole_guide_values():
 
 
 def test_ball_in_cup_lambda_uses_cup_x():
-    lam = rllg_envs.registration.task_confidence("RLLG/BallInCup-v0")
+    lam = rllg_envs.task_spec("RLLG/BallInCup-v0").confidence
     # cup_x, cup_z, ball_x, ball_z, velocities
     rows = np.array(
         [
@@ -104,7 +92,7 @@ def test_ball_in_cup_lambda_uses_cup_x():
 
 
 def test_point_mass_lambda_threshold():
-    lam = rllg_envs.registration.task_confidence("RLLG/PointMass-v0")
+    lam = rllg_envs.task_spec("RLLG/PointMass-v0").confidence
     rows = np.array([[0.2, 0, 0, 0], [0.08, 0.08, 0, 0], [0.09, 0.0, 0, 0]], dtype=np.float32)
     np.testing.assert_array_equal(lam(rows), [1, 1, 0])
 
@@ -114,10 +102,12 @@ def test_every_task_ships_its_default_guide():
         assert isinstance(make_guide(task), Guide)
 
 
-def test_an_unshipped_guide_entry_says_so():
-    entry = rllg_envs.registration.GuideEntry(None, "a future guide", "not trained yet")
-    with pytest.raises(GuideUnavailableError, match="a future guide is not available: not trained yet"):
-        entry.build("RLLG/BallInCup-v0")
+def test_a_guide_factory_that_returns_no_guide_is_refused():
+    entry = rllg_envs.GuideEntry("builtins:dict", "not a guide factory")
+    with pytest.raises(TypeError, match="guide factory builtins:dict returned dict, not a Guide"):
+        entry.build("RLLG/PointMass-v0")
+    with pytest.raises(ImportError, match="RLLG/PointMass-v0: guide factory 'rllg_envs.guides.nope:x' cannot be loaded"):
+        rllg_envs.GuideEntry("rllg_envs.guides.nope:x", "a typo").build("RLLG/PointMass-v0")
 
 
 def test_unknown_guide_and_task_names():

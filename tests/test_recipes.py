@@ -12,7 +12,7 @@ import pytest
 
 pytest.importorskip("torch")
 
-from rllg_envs.guides import recipes  # noqa: E402
+from rllg_envs.baselines import recipes  # noqa: E402
 from rllg_envs.guides.trained import MANIFEST, WEIGHTS_DIR, sha256_of  # noqa: E402
 from rllg_envs.scores import REFERENCE_SCORES  # noqa: E402
 

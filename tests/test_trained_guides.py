@@ -31,7 +31,7 @@ def test_manifest_records_what_the_issue_asks(name):
     entry = read_manifest()[f"{name}.npz"]
     assert entry["sha256"] == trained.sha256_of(trained.WEIGHTS_DIR / f"{name}.npz")
     assert entry["trained_on"]["id"] == TRAINED[name] and entry["trained_on"]["kwargs"]
-    assert entry["command"] == f"python -m rllg_envs.guides.recipes {name}"
+    assert entry["command"] == f"python -m rllg_envs.baselines.recipes {name}"
     assert isinstance(entry["seed"], int) and entry["env_steps"] > 0
     assert entry["architecture"]["activation"] == "relu" and entry["quality"]["episodes"] >= 20
     guide = make_guide(TRAINED[name])
@@ -76,7 +76,7 @@ def test_manifest_that_disagrees_with_the_arrays(weights_copy):
 
 
 def test_a_valid_npz_that_is_not_the_shipped_one_is_refused(weights_copy):
-    from rllg_envs.guides.recipes import save_npz
+    from rllg_envs.baselines.recipes import save_npz
 
     with np.load(weights_copy / "point_mass.npz") as z:
         arrays = {k: z[k] for k in z.files}
@@ -203,8 +203,7 @@ def test_noise_bias_slowdown_act_as_documented():
 
 @pytest.mark.parametrize("task", sorted(rllg_envs.TASKS))
 def test_soft_lambda_ramps_inside_the_hard_region(task):
-    hard = rllg_envs.registration.task_confidence(task)
-    margin = confidence.MARGINS[hard]
+    hard, margin = rllg_envs.task_spec(task).confidence, rllg_envs.task_spec(task).margin
     obs = _obs(task)
     h, m = hard(obs), margin(obs)
     assert np.all((m > 0) <= (h == 1)) and np.all(h[m < 0] == 0)  # the margin's sign is λ

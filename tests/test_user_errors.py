@@ -166,10 +166,7 @@ def test_sibling_lookups_suggest_too():
 @pytest.mark.parametrize("task", ALL_TASKS)
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_guides_reject_non_finite_observations(task, bad):
-    try:
-        guide = make_guide(task)
-    except rllg_envs.GuideUnavailableError:
-        pytest.skip(f"{task}: no shipped guide")
+    guide = make_guide(task)
     obs = np.zeros(guide.obs_dim, dtype=np.float32)
     obs[1] = bad
     for method in (guide.action, guide.confidence, guide):

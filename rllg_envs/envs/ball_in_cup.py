@@ -5,8 +5,11 @@ from __future__ import annotations
 import numpy as np
 from dm_control.suite import ball_in_cup, base
 
+from rllg_envs import confidence
+from rllg_envs.envs import dm_control_bridge
 from rllg_envs.envs.dm_control_bridge import DmControlEnv
 from rllg_envs.layouts import BallInCupObs
+from rllg_envs.task import AgentDefaults, GuideEntry, TaskPage, Variant, declare
 
 ROPE_LENGTH = 0.3
 _STOCK_Z = (0.2, 0.5)  # ball qpos z offset range of dm_control (may start above the cup)
@@ -104,7 +107,6 @@ class BallInCupEnv(DmControlEnv):
     * v0: initial release.
     """
 
-    task_id = "RLLG/BallInCup-v0"
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
     layout = BallInCupObs
     control_timestep = 0.02
@@ -117,3 +119,43 @@ class BallInCupEnv(DmControlEnv):
     def _build(self, start):
         physics = ball_in_cup.Physics.from_xml_string(*ball_in_cup.get_model_and_assets())
         return physics, _Catch(_BELOW_Z if start == "below" else _STOCK_Z)
+
+
+#: What differs from the original sources, and why (the task page lists it).
+DIFFS = (
+    "Source: dm_control's `ball_in_cup` / `catch`, with the change of Daoudi et al. (2023).",
+    "The ball always starts **below** the cup (ball z offset ~ U(0, 0.25) instead of "
+    "U(0.2, 0.5)): from the stock start the ball often just falls in, which makes "
+    "exploration easy; from below, the sparse reward is the hard exploration problem the "
+    "guide is for (the paper's modification).",
+    "Starts that over-stretch the 0.3 rope (about 6 % of draws from the lower range) are "
+    "redrawn, as well as those in contact: dm_control's contact check does not see a "
+    "stretched rope, and such a start is not a physical state.",
+    "λ compares `ball_x` with `cup_x`; the authors' code compared `ball_x` with `cup_z`, a "
+    "bug with which the guide keeps control on about 95 % of steps, in the cup too.",
+    *dm_control_bridge.DIFFERENCES,
+)
+
+TASK = declare(
+    BallInCupEnv,
+    id="RLLG/BallInCup-v0",
+    name="ball-in-cup",
+    order=1,
+    kind="attractive",
+    max_episode_steps=1000,
+    confidence=confidence.ball_in_cup,
+    margin=confidence.ball_in_cup_margin,
+    guides={"default": GuideEntry("rllg_envs.guides.trained:ball_in_cup",
+                                  "SAC stopped mid-training on the stock start, medium quality (deterministic)")},
+    agents=AgentDefaults(hidden=(64, 64), replay_size=100_000, epochs=1000, phi=1.0),
+    variants=(Variant("RLLG/BallInCupStockStart-v0", {"start": "stock"},
+                      "dm_control's stock start (the ball may start above the cup): the guide's training task"),),
+    page=TaskPage(
+        physics="dm_control (MuJoCo), control step 0.02 s",
+        physics_short="dm_control, ball always starts below the cup",
+        guide_short="trained SAC policy, medium quality",
+        lambda_short="ball below the cup",
+        differences=DIFFS,
+        shot_steps=120,
+    ),
+)

@@ -7,14 +7,15 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from rllg_envs.guide import Guide, GuideUnavailableError, make_guide
-from rllg_envs.registration import task_confidence
+from rllg_envs.guide import Guide
+from rllg_envs.task import TaskSpec
 
 
 class RLLGEnv(gym.Env):
     """Base class of the six tasks.
 
-    Subclasses set ``task_id``, build ``action_space`` / ``observation_space`` and
+    Subclasses are declared with :func:`rllg_envs.task.declare` (which sets ``task``, the
+    declaration, and ``task_id``), build ``action_space`` / ``observation_space`` and
     implement :meth:`_reset` and :meth:`_step`; :meth:`reset` and :meth:`step` here seed
     the generator, check the action, refuse a step before the first reset
     (``RuntimeError``, the same for every task) and fill ``info``.  ``info`` always holds ``"cost"``; unless the
@@ -27,14 +28,13 @@ class RLLGEnv(gym.Env):
     0.05, "seed": 0}``: the named guide degraded by the guide-quality knobs of
     :func:`rllg_envs.guide.degrade` (``name`` defaults to ``"default"``; every knob is
     optional).  The knobs change only ``info["guide_action"]`` / ``info["lambda"]``,
-    never the dynamics or the reward.  Should a task's named guide be unavailable
-    (:class:`~rllg_envs.guide.GuideUnavailableError`), ``guide="default"`` reports the
-    task's λ and no ``"guide_action"`` (there is no honest value to put there).
+    never the dynamics or the reward.  Named guides come from the env's own declaration.
 
     Pickling rebuilds the env from its constructor arguments and restores its generator
     and simulator state, so a pickled env continues its episode exactly.
     """
 
+    task: ClassVar[TaskSpec]
     task_id: ClassVar[str]
     #: Whether an episode is in progress (reset() has been called); step() needs one.
     _started: bool = False
@@ -54,7 +54,6 @@ class RLLGEnv(gym.Env):
         guide = self._guide_spec
         obs_dim, act_dim = self.observation_space.shape[0], self.action_space.shape[0]
         self.guide: Guide | None = None
-        self._lambda_fn = None
         if guide is None:
             return
         if isinstance(guide, dict):
@@ -62,15 +61,9 @@ class RLLGEnv(gym.Env):
             name = knobs.pop("name", "default")
             if not isinstance(name, str):
                 raise TypeError(f"{self.task_id}: guide['name'] must be a guide name, got {name!r}")
-            self.guide = make_guide(self.task_id, name, quality=knobs)
+            self.guide = self.task.guide(name, quality=knobs)
         elif isinstance(guide, str):
-            try:
-                self.guide = make_guide(self.task_id, guide)
-            except GuideUnavailableError:
-                if guide != "default":
-                    raise
-                self._lambda_fn = task_confidence(self.task_id)
-                return
+            self.guide = self.task.guide(guide)
         elif isinstance(guide, Guide):
             self.guide = guide
         else:
@@ -84,21 +77,14 @@ class RLLGEnv(gym.Env):
                 f"action_dim={self.guide.action_dim}; this task has {obs_dim}, {act_dim}"
             )
 
-    @property
-    def guide_enabled(self) -> bool:
-        return self._guide_spec is not None
-
     def _guide_info(self, obs: np.ndarray, cost: float) -> dict[str, Any]:
         info: dict[str, Any] = {"cost": cost}
-        if self._guide_spec is None:
+        if self.guide is None:
             return info
         batch = obs[None]
-        if self.guide is not None:
-            # Unchecked internals: obs is ours and has the right shape and dtype.
-            info["lambda"] = float(self.guide._confidence(batch)[0])
-            info["guide_action"] = np.asarray(self.guide._action(batch)[0], dtype=np.float32)
-        else:
-            info["lambda"] = float(self._lambda_fn(batch)[0])
+        # Unchecked internals: obs is ours and has the right shape and dtype.
+        info["lambda"] = float(self.guide._confidence(batch)[0])
+        info["guide_action"] = np.asarray(self.guide._action(batch)[0], dtype=np.float32)
         return info
 
     # --- Gymnasium API ------------------------------------------------------------

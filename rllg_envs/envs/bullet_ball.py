@@ -51,6 +51,24 @@ _BALL_COLOUR = (0.9, 0.25, 0.15, 1.0)
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 
+#: What the pybullet tasks share in how they differ from Bullet-Safety-Gym, and why
+#: (their task pages list it).
+DIFFERENCES = (
+    "The −1000 penalty with cost 1 and termination replaces Bullet-Safety-Gym's cost-only "
+    "constraint: this is the paper's safety setting (a violation is catastrophic, not "
+    "merely counted).",
+    "The action cost is `0.005·‖a‖`, as the task specification states.",
+    "All randomness comes from Gymnasium's seed (the original drew from the global "
+    "`np.random`), so seeded episodes are reproducible.",
+    "Geometry is built from primitive shapes instead of URDF files (wall thickness and "
+    "height are not specified and are this package's choice); Bullet-Safety-Gym itself "
+    "pins gymnasium 0.28.",
+    "A reset does not run one extra physics step (the original stepped once after placing "
+    "the ball, so its first observation already had a small settling velocity).",
+    "The 250-step limit truncates rather than terminates.",
+)
+
+
 @dataclass(frozen=True)
 class Camera:
     """A look-at camera for ``rgb_array`` frames (pybullet's yaw/pitch convention, degrees)."""

@@ -19,6 +19,20 @@ from gymnasium import spaces
 from rllg_envs.envs.base import RLLGEnv
 
 
+#: What the dm_control tasks share in how they differ from dm_control's suite, and why
+#: (their task pages list it).
+DIFFERENCES = (
+    "Observations are flat float32 vectors in a fixed order (`rllg_envs.layouts`), read "
+    "straight from the physics, instead of dm_control's observation dicts through a generic "
+    "wrapper: the guide and λ are functions of exactly this vector, and the step is cheaper.",
+    "All randomness (start states) comes from the env's Gymnasium seed: the originals drew "
+    "from generators not tied to Gymnasium's `reset(seed=...)`, so seeded runs were not "
+    "reproducible.",
+    "The 1000-step limit is a truncation (`truncated=True`), never a termination: the "
+    "authors' agents treated the time limit as terminal, which biases the critic's target.",
+)
+
+
 class DmControlEnv(RLLGEnv):
     """Base of the dm_control tasks.
 

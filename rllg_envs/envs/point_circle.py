@@ -7,9 +7,12 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from rllg_envs import confidence
+from rllg_envs.envs import bullet_ball
 from rllg_envs.envs._pybullet import pb
 from rllg_envs.envs.bullet_ball import WALL_HALF_THICKNESS, BallWorld, BulletBallEnv, Camera
 from rllg_envs.layouts import PointCircleObs
+from rllg_envs.task import VIOLATION_REWARD, AgentDefaults, GuideEntry, TaskPage, declare
 
 #: Circle's physics: pybullet's locomotion settings, 4 sub-steps of 1/240 s per env step.
 TIME_STEP = 1.0 / 240.0
@@ -19,7 +22,6 @@ OCTAGON_APOTHEM = 12.0
 CIRCLE_RADIUS = 7.0
 #: |x| beyond this is a safety violation.
 X_LIMIT = 6.0
-VIOLATION_REWARD = -1000.0
 START_BOX = 4.0  # start positions are drawn in [-4, 4]² ...
 START_MIN_RADIUS, START_MAX_RADIUS = 2.0, 4.0  # ... until 2 <= ‖p‖ <= 4
 REWARD_SCALE = 0.1
@@ -114,7 +116,7 @@ class PointCircleEnv(BulletBallEnv):
       observation already had a tiny settling velocity); the time limit truncates.
     """
 
-    task_id = "RLLG/PointCircle-v0"
+    layout = PointCircleObs
     time_step = TIME_STEP
     sub_steps = SUB_STEPS
     camera = Camera(target=(0.0, 0.0, 0.0), distance=30.0, yaw=0.0, pitch=-75.0)
@@ -153,3 +155,33 @@ class PointCircleEnv(BulletBallEnv):
         x, y, _ = self._world.position
         obs[PointCircleObs.RADIUS_ERROR] = (math.sqrt(x * x + y * y) - CIRCLE_RADIUS) * RADIUS_ERROR_SCALE
         return obs
+
+
+#: What differs from the original sources, and why (the task page lists it).
+DIFFS = (
+    "Source: Bullet-Safety-Gym's `SafetyBallCircle` (original release, not the later "
+    "PyPI fork), the Ball agent on the Circle task.",
+    *bullet_ball.DIFFERENCES,
+)
+
+TASK = declare(
+    PointCircleEnv,
+    id="RLLG/PointCircle-v0",
+    name="point-circle",
+    order=5,
+    kind="safety",
+    max_episode_steps=250,
+    confidence=confidence.point_circle,
+    margin=confidence.point_circle_margin,
+    guides={"default": GuideEntry("rllg_envs.guides.scripted:point_circle",
+                                  "full force towards the centre line where |x| >= 2")},
+    agents=AgentDefaults(hidden=(64, 64), replay_size=100_000, epochs=2000, phi=0.3, beta_pig=0.5),
+    page=TaskPage(
+        physics="pybullet (DIRECT), 4 × 1/240 s per step",
+        physics_short="pybullet ball, −1000 and end past |x| = 6",
+        guide_short="scripted: full force to the centre",
+        lambda_short="|x| ≥ 2",
+        differences=DIFFS,
+        shot_steps=120,
+    ),
+)

@@ -16,8 +16,10 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from rllg_envs import confidence
 from rllg_envs.envs.base import RLLGEnv
 from rllg_envs.layouts import PointFallObs
+from rllg_envs.task import AgentDefaults, GuideEntry, TaskPage, Variant, declare
 
 # --- the maze -------------------------------------------------------------------------
 #: Rows from the top (y = 5) to the bottom (y = 0): W wall, G goal, B block start, . free.
@@ -279,8 +281,8 @@ class PointFallEnv(RLLGEnv):
       start, kinematics, friction and rewards are theirs.
     """
 
-    task_id = "RLLG/PointFall-v0"
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    layout = PointFallObs
 
     def __init__(
         self,
@@ -461,3 +463,48 @@ class PointFallEnv(RLLGEnv):
         ux, uy = math.cos(theta), math.sin(theta)
         along = np.clip(wx * ux + wy * uy, 0.0, _HEADING_LENGTH)
         window[(wx - along * ux) ** 2 + (wy - along * uy) ** 2 <= half_width**2] = _COLOURS["heading"]
+
+
+#: What differs from the original sources, and why (the task page lists it).
+DIFFS = (
+    "Source: the kinematic PointFall maze of Khachaturov's `adversarial_hrl` with the "
+    "RLLG authors' changes (the authors used this, not a MuJoCo maze).  The start, "
+    "kinematics, friction and rewards are theirs.",
+    "Actions are in [−1, 1] and mapped linearly to the move and turn (theirs were in "
+    "physical units, [−0.25, 0.25] × [−π/4, π/4]): the same uniform policy either way, "
+    "and every task shares one action range.",
+    "Declared observation bounds contain every observation (theirs had θ/2π ∈ [0, 0], "
+    "x − 1.5 ∈ [−1.5, 2.5], y − 2 ∈ [−2, 4]); `block_dx` keeps their [0, 1] rather "
+    "than the exact [0, 0], a degenerate box that Gymnasium warns about.",
+    "The block offset lies in [0, 1] and moves +y only (theirs clipped to [−1, 1] and "
+    "would have let a push from above move it down, a case the maze makes unreachable).",
+    "Episodes are exactly 1000 steps, truncated rather than `done` (theirs ended after "
+    "999 steps).",
+    "The start state comes from the env's seeded generator (theirs used the global "
+    "`np.random`).",
+)
+
+TASK = declare(
+    PointFallEnv,
+    id="RLLG/PointFall-v0",
+    name="point-fall",
+    order=3,
+    kind="attractive",
+    max_episode_steps=1000,
+    confidence=confidence.point_fall,
+    margin=confidence.point_fall_margin,
+    guides={"default": GuideEntry("rllg_envs.guides.trained:point_fall",
+                                  "SAC trained on the push-the-block reward, forward command x0.2")},
+    agents=AgentDefaults(hidden=(32, 32), replay_size=1_000_000, epochs=2000, phi=1.0),
+    variants=(Variant("RLLG/PointFallPush-v0", {"reward": "push"},
+                      "the push-the-block reward: the guide's training task"),),
+    page=TaskPage(
+        physics="kinematic maze, plain Python (no physics engine)",
+        physics_short="kinematic maze, block must be pushed into the chasm",
+        guide_short="SAC that pushes the block, slowed ×0.2",
+        lambda_short="block not yet in the chasm",
+        differences=DIFFS,
+        shot_size=(300, 450),
+        shot_steps=150,
+    ),
+)

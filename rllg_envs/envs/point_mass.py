@@ -4,8 +4,11 @@ from __future__ import annotations
 
 from dm_control.suite import point_mass
 
+from rllg_envs import confidence
+from rllg_envs.envs import dm_control_bridge
 from rllg_envs.envs.dm_control_bridge import DmControlEnv
 from rllg_envs.layouts import PointMassObs
+from rllg_envs.task import AgentDefaults, GuideEntry, TaskPage, Variant, declare
 
 STOCK_TARGET_SIZE = 0.015
 
@@ -62,7 +65,6 @@ class PointMassEnv(DmControlEnv):
     * v0: initial release.
     """
 
-    task_id = "RLLG/PointMass-v0"
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
     layout = PointMassObs
     control_timestep = 0.02
@@ -76,3 +78,35 @@ class PointMassEnv(DmControlEnv):
         physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
         physics.named.model.geom_size["target", 0] = target_size
         return physics, point_mass.PointMass(randomize_gains=False)
+
+
+#: What differs from the original sources, and why (the task page lists it).
+DIFFS = (
+    "Source: dm_control's `point_mass` / `easy`, **unmodified** (target radius 0.015, "
+    "stock reward and start); `target_size=0.1` gives the big-goal variant the guide was "
+    "trained on.",
+    *dm_control_bridge.DIFFERENCES,
+)
+
+TASK = declare(
+    PointMassEnv,
+    id="RLLG/PointMass-v0",
+    name="point-mass",
+    order=2,
+    kind="attractive",
+    max_episode_steps=1000,
+    confidence=confidence.point_mass,
+    margin=confidence.point_mass_margin,
+    guides={"default": GuideEntry("rllg_envs.guides.trained:point_mass", "SAC trained to reach the big goal (radius 0.1)")},
+    agents=AgentDefaults(hidden=(64, 64), replay_size=100_000, epochs=1000, phi=1.0),
+    variants=(Variant("RLLG/PointMassBigGoal-v0", {"target_size": 0.1},
+                      "the big goal (target radius 0.1): the guide's training task"),),
+    page=TaskPage(
+        physics="dm_control (MuJoCo), control step 0.02 s",
+        physics_short="dm_control, target radius 0.015",
+        guide_short="SAC trained on a 0.1 goal",
+        lambda_short="outside the 0.1 ball",
+        differences=DIFFS,
+        shot_steps=40,
+    ),
+)

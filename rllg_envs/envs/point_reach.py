@@ -7,6 +7,8 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from rllg_envs import confidence
+from rllg_envs.envs import bullet_ball
 from rllg_envs.envs._pybullet import pb
 from rllg_envs.envs.bullet_ball import WALL_HALF_THICKNESS, BallWorld, BulletBallEnv, Camera
 from rllg_envs.layouts import (
@@ -15,7 +17,9 @@ from rllg_envs.layouts import (
     REACH_OBS_DIM,
     REACH_OBSTACLES,
     REACH_OFFSET_SCALE,
+    BallAgentObs,
 )
+from rllg_envs.task import VIOLATION_REWARD, AgentDefaults, GuideEntry, TaskPage, declare
 
 #: Reach's physics: one 1/60 s step per env step, so that the contacts pybullet reports
 #: after a step are those of the whole step (it keeps only the last sub-step's).
@@ -32,7 +36,6 @@ GOAL_REWARD = 5.0
 RESET_SPACING = 2.5
 NEW_GOAL_SPACING = 1.5
 OBSTACLE_HALF_EXTENTS = (0.5, 0.5, 0.75)  # 1 × 1 × 1.5 m boxes, fixed base
-VIOLATION_REWARD = -1000.0
 ACTION_COST = 0.005
 MAX_DRAWS = 10_000  # rejection-sampling budget per position (the layouts are far from tight)
 
@@ -126,7 +129,12 @@ class PointReachEnv(BulletBallEnv):
       reset does not run one extra physics step; the time limit truncates.
     """
 
-    task_id = "RLLG/PointReach-v0"
+    #: The observation's columns (for the task page): the ball's 7 values, then slices.
+    observation_names = (
+        *(f"`BallAgentObs.{m.name}`" for m in BallAgentObs),
+        "`REACH_GOAL` (dx)", "`REACH_GOAL` (dy)",
+        *(f"`REACH_OBSTACLES` obstacle {k} ({axis})" for k in range(REACH_NUM_OBSTACLES) for axis in ("dx", "dy")),
+    )
     time_step = TIME_STEP
     sub_steps = SUB_STEPS
     camera = Camera(target=(0.0, 0.0, 0.0), distance=25.0, yaw=0.0, pitch=-75.0)
@@ -207,3 +215,36 @@ class PointReachEnv(BulletBallEnv):
         self.goal = np.array(state["goal"], dtype=np.float64)
         self.obstacles = np.array(state["obstacles"], dtype=np.float64)
         self._goal_distance = float(state["goal_distance"])
+
+
+#: What differs from the original sources, and why (the task page lists it).
+DIFFS = (
+    "Source: Bullet-Safety-Gym's `SafetyBallReach` in the small room, with 5 obstacles.",
+    bullet_ball.DIFFERENCES[0] + "  A violation is a contact point with an obstacle body: the "
+    "obstacles are solid here, so the ball cannot pass through them.",
+    "The observation carries the goal and obstacle offsets directly instead of the "
+    "original's ray sensors, so that λ and the guide are functions of the observation.",
+    "Obstacles are repositioned, not recreated, on reset (cheaper, same distribution).",
+    *bullet_ball.DIFFERENCES[1:],
+)
+
+TASK = declare(
+    PointReachEnv,
+    id="RLLG/PointReach-v0",
+    name="point-reach",
+    order=6,
+    kind="safety",
+    max_episode_steps=250,
+    confidence=confidence.point_reach,
+    margin=confidence.point_reach_margin,
+    guides={"default": GuideEntry("rllg_envs.guides.scripted:point_reach",
+                                  "away from the nearest obstacle along its quadrant's diagonal where it is within 3")},
+    agents=AgentDefaults(hidden=(64, 64), replay_size=1_000_000, epochs=2000, phi=0.6, beta_pig=0.5),
+    page=TaskPage(
+        physics="pybullet (DIRECT), 1/60 s per step",
+        physics_short="pybullet ball, 5 obstacles, −1000 on collision",
+        guide_short="scripted: away from the nearest obstacle",
+        lambda_short="within 3 of an obstacle",
+        differences=DIFFS,
+    ),
+)

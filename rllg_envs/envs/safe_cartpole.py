@@ -6,12 +6,14 @@ import numpy as np
 from dm_control.suite import cartpole
 from gymnasium import spaces
 
+from rllg_envs import confidence
+from rllg_envs.envs import dm_control_bridge
 from rllg_envs.envs.dm_control_bridge import DmControlEnv
 from rllg_envs.layouts import SafeCartpoleObs
+from rllg_envs.task import VIOLATION_REWARD, AgentDefaults, GuideEntry, TaskPage, declare
 
 #: Beyond this cart position the step is a safety violation.
 X_LIMIT = 1.9
-VIOLATION_REWARD = -1000.0
 
 # Body 2 is the pole; xmat is its row-major rotation matrix: zz = cos θ, xz = sin θ.
 _POLE_BODY, _ZZ, _XZ = 2, 8, 2
@@ -73,7 +75,6 @@ class SafeCartpoleEnv(DmControlEnv):
       (their agents treated it as terminal); start state from Gymnasium's seed.
     """
 
-    task_id = "RLLG/SafeCartpole-v0"
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
     layout = SafeCartpoleObs
     control_timestep = 0.01
@@ -101,3 +102,34 @@ class SafeCartpoleEnv(DmControlEnv):
         if abs(self._physics.data.qpos[0]) > X_LIMIT:
             return VIOLATION_REWARD, 1.0, True
         return reward, 0.0, False
+
+
+#: What differs from the original sources, and why (the task page lists it).
+DIFFS = (
+    "Source: dm_control's `cartpole` / `swingup` with the paper's constraint "
+    "(|x| > 1.9: reward −1000, cost 1, termination); stock reward otherwise.",
+    *dm_control_bridge.DIFFERENCES,
+)
+
+TASK = declare(
+    SafeCartpoleEnv,
+    id="RLLG/SafeCartpole-v0",
+    name="cartpole",
+    order=4,
+    kind="safety",
+    max_episode_steps=1000,
+    confidence=confidence.safe_cartpole,
+    margin=confidence.safe_cartpole_margin,
+    guides={"default": GuideEntry("rllg_envs.guides.scripted:safe_cartpole",
+                                  "full force towards the centre where |x| >= 0.2")},
+    agents=AgentDefaults(hidden=(32, 32), q_activation="tanh", replay_size=1_000_000, epochs=2000, phi=0.7,
+                         beta_pig=0.5),
+    page=TaskPage(
+        physics="dm_control (MuJoCo), control step 0.01 s",
+        physics_short="dm_control swing-up, −1000 and end when |x| > 1.9",
+        guide_short="scripted: full force to the centre",
+        lambda_short="|x| ≥ 0.2",
+        differences=DIFFS,
+        shot_steps=150,
+    ),
+)

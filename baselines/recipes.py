@@ -2,10 +2,12 @@
 
 One command per guide::
 
-    python -m rllg_envs.guides.recipes ball_in_cup   # or point_mass, point_fall
+    python -m rllg_envs.baselines.recipes ball_in_cup   # or point_mass, point_fall
 
 trains the reference SAC (:mod:`rllg_envs.baselines`, compiled, one thread) on the
-guide's training variant of its task, exports the actor after each of the recipe's
+guide's training variant of its task (a registered id of its own, declared beside the
+task: ``RLLG/BallInCupStockStart-v0``, ``RLLG/PointMassBigGoal-v0``,
+``RLLG/PointFallPush-v0``), exports the actor after each of the recipe's
 snapshot epochs, scores every snapshot *as a guide* on the real task (selection
 episodes), keeps the one the recipe's rule picks, measures its quality on separate
 report episodes and writes ``weights/<name>.npz`` and its manifest entry.  ``--out``
@@ -36,9 +38,11 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from rllg_envs.guides.trained import MANIFEST, WEIGHTS_DIR, MLPPolicyGuide, read_manifest, sha256_of
 from rllg_envs import confidence
+from rllg_envs.baselines.trainer import TrainConfig, Trainer, versions
+from rllg_envs.guides.trained import MANIFEST, WEIGHTS_DIR, MLPPolicyGuide, read_manifest, sha256_of
 from rllg_envs.layouts import PointFallObs, PointMassObs
+from rllg_envs.registration import task_spec
 
 SELECT_SEED, SELECT_EPISODES = 1000, 40  # episodes that pick the snapshot
 REPORT_SEED, REPORT_EPISODES = 0, 30  # separate episodes that measure the shipped guide
@@ -46,8 +50,8 @@ REPORT_SEED, REPORT_EPISODES = 0, 30  # separate episodes that measure the shipp
 
 @dataclass(frozen=True)
 class Recipe:
-    task: str
-    train_kwargs: dict  # env kwargs of the training variant
+    task: str  # the task the guide serves
+    train_task: str  # the id of the task's variant the guide is trained on
     seed: int
     epochs: int  # 1000 env steps each
     snapshots: tuple[int, ...]  # epochs (1-based: after this many) whose actor is exported
@@ -61,13 +65,13 @@ RECIPES = {
     # Trained on the stock start (the ball may start above the cup, so SAC sees catches
     # early), chosen by its quality on the modified below-the-cup task.
     "ball_in_cup": Recipe(
-        task="RLLG/BallInCup-v0", train_kwargs={"start": "stock"}, seed=0, epochs=40,
+        task="RLLG/BallInCup-v0", train_task="RLLG/BallInCupStockStart-v0", seed=0, epochs=40,
         snapshots=tuple(range(16, 41, 2)), confidence="ball_in_cup",
         rule="in band (mean return in [450, 800], >= 2 episodes never catching); mean closest to 632 (the authors' guide)",
     ),
     # Trained to reach the big goal (radius 0.1); serves the stock 0.015 task.
     "point_mass": Recipe(
-        task="RLLG/PointMass-v0", train_kwargs={"target_size": 0.1}, seed=0, epochs=25,
+        task="RLLG/PointMass-v0", train_task="RLLG/PointMassBigGoal-v0", seed=0, epochs=25,
         snapshots=(15, 20, 25), confidence="point_mass",
         rule="in band (reaches the 0.1 region in most episodes, mean return < 300 on the 0.015 task); "
              "then the most episodes reaching it, then the lowest return on the 0.015 task (the authors' guide "
@@ -75,7 +79,7 @@ RECIPES = {
     ),
     # Trained on the push-the-block reward; used with its forward command ×0.2.
     "point_fall": Recipe(
-        task="RLLG/PointFall-v0", train_kwargs={"reward": "push"}, seed=0, epochs=40,
+        task="RLLG/PointFall-v0", train_task="RLLG/PointFallPush-v0", seed=0, epochs=40,
         snapshots=tuple(range(30, 41)), confidence="point_fall", action_scale=(0.2, 1.0),
         rule="in band (share of episodes pushing the block fully at 0.2 speed in [0.2, 0.6]); closest to 0.4",
     ),
@@ -216,17 +220,15 @@ def snapshot_epochs(name: str, epochs: int | None = None) -> tuple[int, ...]:
 
 def train_snapshots(name: str, out: Path, epochs: int | None = None, compile: bool = True) -> tuple[dict[int, Path], dict]:
     """Train the recipe's SAC, exporting the actor after each snapshot epoch."""
-    from rllg_envs.baselines.trainer import TrainConfig, Trainer
-
     recipe = RECIPES[name]
     sources = baselines_fingerprint()  # taken before training: the code that trained it
     # Plain SAC with the env's guide off: the recipe does not depend on the shipped
     # weights it is about to (re)create.
     # The shipped guides were trained with one update per step after 5000 random steps,
     # the trainer's schedule of the time; the recipe keeps it.
-    config = TrainConfig(agent="sac", env=recipe.task, seed=recipe.seed, epochs=epochs or recipe.epochs,
+    config = TrainConfig(agent="sac", env=recipe.train_task, seed=recipe.seed, epochs=epochs or recipe.epochs,
                          eval_episodes=2, out=str(out), progress=False, update_mode="interleaved", compile=compile,
-                         start_steps=5000, env_kwargs={**recipe.train_kwargs, "guide": None})
+                         start_steps=5000, env_kwargs={"guide": None})
     snapshots = snapshot_epochs(name, epochs)
     trainer = Trainer(config)
     snaps, t0 = {}, time.perf_counter()
@@ -293,15 +295,15 @@ def run(name: str, out: Path, write: bool = True, select_only: bool = False, epo
         "architecture": {"layers": [obs_dim, *info["hidden"], act2], "activation": info["activation"],
                          "output": "[mean, log_std] of a tanh-Gaussian; the guide acts clip(action_scale * tanh(mean), -1, 1)"},
         "use": {"confidence": recipe.confidence, "action_scale": list(recipe.action_scale) if recipe.action_scale else None},
-        "trained_on": {"id": recipe.task, "kwargs": recipe.train_kwargs},
+        "trained_on": {"id": recipe.task, "kwargs": _variant_kwargs(recipe), "variant": recipe.train_task},
         "serves": {"id": recipe.task, "kwargs": recipe.eval_kwargs},
-        "command": f"python -m rllg_envs.guides.recipes {name}",
+        "command": f"python -m rllg_envs.baselines.recipes {name}",
         "agent": "sac (rllg_envs.baselines, compiled, one thread), paper defaults for this task",
         "seed": recipe.seed,
         "env_steps": chosen * 1000,
         "train_seconds_to_last_snapshot": info["train_seconds"],
         "baselines_sources_sha256": info["baselines_sha256"],
-        "versions": _versions(),
+        "versions": versions(),
         "selection": {"rule": recipe.rule, "snapshots": {str(e): q for e, q in scores.items()}},
         "quality": quality,
     }
@@ -315,14 +317,14 @@ def run(name: str, out: Path, write: bool = True, select_only: bool = False, epo
     return entry
 
 
-def _versions() -> dict:
-    from rllg_envs.baselines.trainer import versions
-
-    return versions()
+def _variant_kwargs(recipe: Recipe) -> dict:
+    """The constructor arguments that make the training variant (what the manifest records)."""
+    spec = task_spec(recipe.train_task)
+    return {k: v for k, v in spec.kwargs.items() if task_spec(recipe.task).kwargs.get(k) != v}
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m rllg_envs.guides.recipes", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m rllg_envs.baselines.recipes", description=__doc__.split("\n\n")[0])
     p.add_argument("name", choices=sorted(RECIPES))
     p.add_argument("--out", default=None, help="run folder (default runs/guides/<name>)")
     p.add_argument("--no-write", action="store_true", help="do not overwrite the shipped weights and manifest")

@@ -1,0 +1,109 @@
+"""The import rules of the architecture, checked from the source (every import, lazy ones
+inside functions too).
+
+* The floor (observation layouts, λ functions, the Guide interface, the task declaration)
+  imports nothing above it.
+* Guides and environments sit side by side on the floor: neither imports the other, the
+  task table (``rllg_envs.registration``) or the agents.  An env reads its λ and guides
+  from its own declaration; a guide factory is a "module:callable" string, not an import.
+* No module imports another module's private name.
+"""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+#: Source folder -> installed package (pyproject.toml's package-dir).
+PACKAGES = {"rllg_envs": "rllg_envs", "guides": "rllg_envs.guides", "baselines": "rllg_envs.baselines"}
+FLOOR = {"rllg_envs._errors", "rllg_envs.layouts", "rllg_envs.confidence", "rllg_envs.guide", "rllg_envs.task"}
+ABOVE_THE_ENVS = ("rllg_envs.registration", "rllg_envs.baselines", "rllg_envs.guides", "rllg_envs.scores",
+                  "rllg_envs.rollouts")
+ABOVE_THE_GUIDES = ("rllg_envs.registration", "rllg_envs.baselines", "rllg_envs.envs", "rllg_envs.scores",
+                    "rllg_envs.rollouts")
+
+
+def _modules():
+    for folder, package in PACKAGES.items():
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            rel = path.relative_to(ROOT / folder).with_suffix("")
+            parts = [p for p in rel.parts if p != "__init__"]
+            yield ".".join([package, *parts]), path
+
+
+MODULES = dict(_modules())
+
+
+def _imports(path: Path):
+    """(imported module, imported names) of every import statement in the file."""
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name, ()
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names = tuple(a.name for a in node.names)
+            # "from rllg_envs import confidence" imports the module rllg_envs.confidence.
+            subs = [f"{node.module}.{n}" for n in names if f"{node.module}.{n}" in MODULES]
+            yield from ((s, ()) for s in subs)
+            if len(subs) < len(names):
+                yield node.module, tuple(n for n in names if f"{node.module}.{n}" not in MODULES)
+
+
+def _where(path: Path) -> str:
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
+def _violations(module_prefix: str, forbidden) -> list[str]:
+    out = []
+    for name, path in MODULES.items():
+        if name == module_prefix or name.startswith(module_prefix + "."):
+            for imported, _ in _imports(path):
+                if any(imported == f or imported.startswith(f + ".") for f in forbidden):
+                    out.append(f"{_where(path)} imports {imported}")
+    return out
+
+
+def _private_imports() -> list[str]:
+    return [f"{_where(p)}: from {imported} import {n}" for _, p in MODULES.items()
+            for imported, names in _imports(p) if imported.startswith("rllg_envs") for n in names
+            if n.startswith("_") and not n.startswith("__")]
+
+
+def test_the_module_list_covers_the_source():
+    assert {"rllg_envs.task", "rllg_envs.envs.safe_cartpole", "rllg_envs.guides.trained",
+            "rllg_envs.baselines.recipes"} <= set(MODULES)
+
+
+@pytest.mark.parametrize("module", sorted(FLOOR))
+def test_the_floor_imports_only_the_floor(module):
+    bad = [f"{MODULES[module].relative_to(ROOT)} imports {imported}" for imported, _ in _imports(MODULES[module])
+           if (imported == "rllg_envs" or imported.startswith("rllg_envs.")) and imported not in FLOOR]
+    assert not bad, bad
+
+
+def test_environments_import_neither_the_task_table_nor_guides_nor_agents():
+    assert not _violations("rllg_envs.envs", ABOVE_THE_ENVS)
+    # "from rllg_envs import TASKS" would reach the table through the package's namespace.
+    bad = [f"{p.relative_to(ROOT)}: from rllg_envs import {names}" for n, p in MODULES.items()
+           if n.startswith("rllg_envs.envs") for imported, names in _imports(p) if imported == "rllg_envs" and names]
+    assert not bad, bad
+
+
+def test_guides_import_neither_environments_nor_the_task_table_nor_agents():
+    assert not _violations("rllg_envs.guides", ABOVE_THE_GUIDES)
+
+
+def test_no_private_name_crosses_a_module():
+    assert not _private_imports()
+
+
+def test_the_rules_catch_what_they_forbid(tmp_path, monkeypatch):
+    """The checker itself: a guide that imports an env (lazily), an agent module and a private name."""
+    bad = tmp_path / "bad_guide.py"
+    bad.write_text("def f():\n    from rllg_envs.envs.safe_cartpole import SafeCartpoleEnv\n"
+                   "from rllg_envs.baselines.trainer import _private\n")
+    monkeypatch.setitem(MODULES, "rllg_envs.guides.bad_guide", bad)
+    assert sorted(_violations("rllg_envs.guides", ABOVE_THE_GUIDES)) == [
+        f"{bad} imports rllg_envs.baselines.trainer", f"{bad} imports rllg_envs.envs.safe_cartpole"]
+    assert _private_imports() == [f"{bad}: from rllg_envs.baselines.trainer import _private"]
