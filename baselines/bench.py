@@ -4,7 +4,7 @@ Each run gets its own directory ``OUT/<task>/<agent>[__k=v_…]/seed<N>/``:
 
 * ``spec.json`` — what the sweep asked for (agent, task, seed, hyper-parameters, protocol);
 * ``config.json`` — the trainer's full configuration, with package versions;
-* ``metrics.csv`` — one row per epoch (:data:`~rllg_envs.baselines.trainer.CSV_COLUMNS`),
+* ``metrics.csv`` — one row per epoch (:data:`~rllg_envs.baselines.epoch_loop.CSV_COLUMNS`),
   the same columns for reference and third-party agents;
 * ``versions.json`` — Python, torch, gymnasium, MuJoCo, … and optional SB3 / Ray versions;
 * ``summary.json`` — written last, when the run is complete; its presence marks the run done;
@@ -327,9 +327,8 @@ def validate(specs: list[RunSpec]) -> None:
 
 def _run_reference(spec: RunSpec, run_dir: Path, started: bool) -> bool:
     """Train (or continue) a reference agent with the trainer; returns whether it resumed a checkpoint."""
+    from rllg_envs.baselines.epoch_loop import clear_run
     from rllg_envs.baselines.trainer import train
-
-    from rllg_envs.baselines.trainer import clear_run
 
     # A run killed during its first epoch has no checkpoint: the trainer starts it again;
     # one killed before it wrote its config.json is only a stub: start it afresh.
@@ -382,7 +381,7 @@ def write_summary(spec: RunSpec, run_dir: Path) -> dict:
 def package_versions() -> dict:
     from importlib.metadata import PackageNotFoundError, version
 
-    from rllg_envs.baselines.trainer import versions
+    from rllg_envs.baselines.epoch_loop import versions
 
     out = versions()
     for dist in ("stable-baselines3", "ray", "pybullet", "scipy"):

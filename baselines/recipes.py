@@ -39,7 +39,9 @@ import gymnasium as gym
 import numpy as np
 
 from rllg_envs import confidence
-from rllg_envs.baselines.trainer import TrainConfig, Trainer, versions
+from rllg_envs.baselines.epoch_loop import versions
+from rllg_envs.baselines.trainer import TrainConfig, Trainer
+from rllg_envs.episodes import run_episodes
 from rllg_envs.guides.trained import MANIFEST, WEIGHTS_DIR, MLPPolicyGuide, read_manifest, sha256_of
 from rllg_envs.layouts import PointFallObs, PointMassObs
 from rllg_envs.registration import task_spec
@@ -93,14 +95,10 @@ def guide_quality(name: str, guide, episodes: int, seed: int) -> dict:
     env = gym.make(recipe.task, guide=None, **recipe.eval_kwargs)
     returns, extra = [], []
     for ep in range(episodes):
-        obs, _ = env.reset(seed=seed + ep)
-        total, done, stat = 0.0, False, _EpisodeStat(name)
-        while not done:
-            obs, reward, terminated, truncated, _ = env.step(guide.action(obs))
-            total += reward
-            stat.update(obs, reward)
-            done = terminated or truncated
-        returns.append(total)
+        stat = _EpisodeStat(name)
+        episode = run_episodes([env], lambda obs, infos, steps: guide.action(obs), [seed + ep],
+                               on_step=lambda i, obs, reward, info: stat.update(obs, reward))[0]
+        returns.append(episode.ret)
         extra.append(stat)
     env.close()
     r = np.asarray(returns)

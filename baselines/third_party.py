@@ -45,14 +45,12 @@ want an exact resume); without them, an interrupted run starts again from epoch 
 
 from __future__ import annotations
 
-import csv
 import importlib
 import inspect
-import json
 import math
 import pickle
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
@@ -60,9 +58,7 @@ import numpy as np
 
 import rllg_envs  # noqa: F401  (registers the RLLG/ tasks)
 from rllg_envs.baselines.config import task_defaults
-from rllg_envs.baselines.trainer import (
-    atomic_write, append_metrics_row, evaluate_episodes, versions, write_metrics_header,
-)
+from rllg_envs.baselines.epoch_loop import EpochLoop, atomic_write, evaluate_episodes
 from rllg_envs.registration import lookup
 
 #: Context keywords given to ``__init__`` only where its signature names them.
@@ -154,8 +150,12 @@ class ProtocolConfig:
             raise ValueError(f"epochs must be positive, got {self.epochs}")
 
 
-class ProtocolTrainer:
-    """The paper's protocol around any agent that follows the protocol above."""
+class ProtocolTrainer(EpochLoop):
+    """The paper's protocol around any agent that follows the protocol above (the loop, CSV
+    and resume are :class:`~rllg_envs.baselines.epoch_loop.EpochLoop`'s)."""
+
+    config_key = "protocol"
+    resumable_changes = ("epochs", "out", "progress")
 
     def __init__(self, config: ProtocolConfig, resume: bool = False):
         config.validate()
@@ -180,6 +180,8 @@ class ProtocolTrainer:
         self.warmup = getattr(self.agent, "harness_warmup", True)
         self.rng = np.random.default_rng(c.seed)
         self.epoch = self.total_steps = self.train_violations = 0
+        if resume and (self.out / "config.json").exists():
+            self.check_resumable()
         if resume and self.resumable and (self.out / "checkpoint.pkl").exists():
             self._load()
         else:
@@ -188,26 +190,13 @@ class ProtocolTrainer:
             self._fresh_start()
 
     def _fresh_start(self) -> None:
-        self.out.mkdir(parents=True, exist_ok=True)
         (self.out / "checkpoint.pkl").unlink(missing_ok=True)
-        config = {"protocol": asdict(self.config), "epochs": self.epochs, "agent_class": _qualname(type(self.agent)),
-                  "resumable": self.resumable, "versions": versions()}
-        (self.out / "config.json").write_text(json.dumps(config, indent=2, default=str))
-        write_metrics_header(self.out / "metrics.csv")
+        self.start_run_dir({"epochs": self.epochs, "agent_class": _qualname(type(self.agent)),
+                            "resumable": self.resumable})
         self.obs, _ = self.env.reset(seed=self.config.seed)
         self.episode_return = 0.0
 
     # -------------------------------------------------------------- protocol
-    def run(self) -> list[dict]:
-        rows = []
-        while self.epoch < self.epochs:
-            rows.append(self.run_epoch())
-            if self.config.progress:
-                r = rows[-1]
-                print(f"{self.config.agent} {self.config.env} epoch {r['epoch']}: eval return {r['eval_return']:.1f}, "
-                      f"training violations {r['train_violations']}", flush=True)
-        return rows
-
     def run_epoch(self) -> dict:
         c, agent = self.config, self.agent
         if callable(getattr(agent, "set_epoch", None)):
@@ -260,7 +249,7 @@ class ProtocolTrainer:
             "guide_horizon": math.nan,
         }
         self.epoch += 1
-        append_metrics_row(self.out / "metrics.csv", row)
+        self.write_row(row)
         if self.resumable:
             self._save()
         return row
@@ -303,16 +292,10 @@ class ProtocolTrainer:
         self.env.close()
         self.env = pickle.loads(state["env"])
         self.obs, self.episode_return = state["obs"], state["episode_return"]
-        with open(self.out / "metrics.csv", newline="") as f:
-            rows = list(csv.reader(f))
-        kept = [rows[0]] + [r for r in rows[1:] if int(r[0]) < self.epoch]
-        with open(self.out / "metrics.csv", "w", newline="") as f:
-            csv.writer(f).writerows(kept)
+        self.drop_rows_after_checkpoint()
 
     def close(self) -> None:
-        self.env.close()
-        for env in self.eval_envs:
-            env.close()
+        super().close()
         if callable(getattr(self.agent, "close", None)):
             self.agent.close()
 

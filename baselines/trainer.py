@@ -25,10 +25,7 @@ a killed run and gives the same results as an uninterrupted one.
 
 from __future__ import annotations
 
-import csv
-import json
 import math
-import os
 import pickle
 import time
 import warnings
@@ -41,6 +38,7 @@ import torch
 
 import rllg_envs
 from rllg_envs.baselines.agents import AGENTS, make_agent
+from rllg_envs.baselines.epoch_loop import EpochLoop, atomic_write, clear_run, evaluate_episodes
 from rllg_envs.baselines.config import (
     SCHEDULE_PERIOD, beta_schedule, has_delta_schedule, is_attractive, task_defaults, with_overrides,
 )
@@ -48,14 +46,6 @@ from rllg_envs.baselines.replay import FIELDS, ReplayBuffer
 from rllg_envs.baselines.sac import SACConfig
 from rllg_envs.guide import Guide
 from rllg_envs.registration import bare_id, lookup
-
-CSV_COLUMNS = (
-    "epoch", "env_steps", "eval_return", "eval_return_std", "eval_violations", "eval_guide_share",
-    "train_violations", "train_episodes", "train_return", "guide_share",
-    "loss_q", "loss_pi", "q", "alpha", "loss_xi", "alpha_xi", "beta",
-    "train_steps_per_s", "epoch_seconds", "guide_horizon",
-)
-
 
 #: How an epoch's updates are scheduled (see the module docstring).
 UPDATE_MODES = ("epoch", "interleaved")
@@ -138,15 +128,6 @@ class TrainConfig:
             raise ValueError(f"epochs must be positive, got {self.epochs}")
 
 
-def atomic_write(path: Path, write) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        write(f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 def check_env_id(env_id: str) -> None:
     """Refuse an unknown env id before anything is built: an RLLG id with "did you mean",
     any other through Gymnasium's own message.  A "module:" prefix is imported first."""
@@ -155,7 +136,12 @@ def check_env_id(env_id: str) -> None:
         rllg_envs.task_spec(bare) if bare.startswith("RLLG/") else gym.spec(bare)
 
 
-class Trainer:
+class Trainer(EpochLoop):
+    """The reference agents' trainer (the module docstring); the loop, CSV and resume are :class:`EpochLoop`'s."""
+
+    config_key = "train"
+    resumable_changes = RESUMABLE_CHANGES
+
     def __init__(self, config: TrainConfig, resume: bool = False, guide: Guide | None = None):
         config.validate()
         self.config = c = config
@@ -200,11 +186,10 @@ class Trainer:
 
         self.epoch = 0
         self.train_violations = 0
-        self.writer = None
         #: Seconds spent in each part of the last epoch (benchmarks/agent_speed.py prints them).
         self.timings: dict[str, float] = {}
         if resume:
-            self._check_resumable()
+            self.check_resumable()
         if resume and (self.out / "checkpoint.pt").exists():
             self._load()
         else:
@@ -221,20 +206,6 @@ class Trainer:
                 BetaStaysZeroWarning, stacklevel=2)
 
     # ------------------------------------------------------------------ setup
-    def _check_resumable(self) -> None:
-        """``resume=True`` continues the run in ``out``, and only a run of this configuration."""
-        path = self.out / "config.json"
-        if not path.exists():
-            raise FileNotFoundError(f"nothing to resume: {self.out} holds no run (no config.json); "
-                                    "drop --resume to start one")
-        stored = json.loads(path.read_text())["train"]
-        given = json.loads(json.dumps(asdict(self.config), default=str))
-        differ = [f"{k}: stored {stored.get(k)!r}, given {given[k]!r}" for k in given
-                  if k not in RESUMABLE_CHANGES and stored.get(k) != given[k]]
-        if differ:
-            raise ValueError(f"cannot resume {self.out} with another configuration ("
-                             + "; ".join(differ) + "): use the run's own settings, or another --out")
-
     def _guide(self, guide: Guide | None) -> Guide | None:
         """The guide the agent sees: the one given, else the env's own.
 
@@ -268,28 +239,12 @@ class Trainer:
         (self.out / "buffer").mkdir(parents=True, exist_ok=True)
         defaults = TrainConfig(agent=self.config.agent, env=self.config.env)
         params = {k: getattr(self.config, k) for k in AGENT_PARAMS if getattr(self.config, k) != getattr(defaults, k)}
-        config = {"train": asdict(self.config), "params": params, "defaults": asdict(self.defaults),
-                  "kind": "attractive" if is_attractive(self.config.env) else "safety", "epochs": self.epochs,
-                  "schedule": asdict(self.schedule) if self.schedule else None, "versions": versions()}
-        (self.out / "config.json").write_text(json.dumps(config, indent=2, default=str))
-        write_metrics_header(self.out / "metrics.csv")
+        self.start_run_dir({"params": params, "defaults": asdict(self.defaults),
+                            "kind": "attractive" if is_attractive(self.config.env) else "safety", "epochs": self.epochs,
+                            "schedule": asdict(self.schedule) if self.schedule else None})
         self.obs, info = self.env.reset(seed=self.config.seed)
         self.lam, self.ga = self._guide_of(self.obs, info)
         self.episode_return, self.episode_step = 0.0, 0
-
-    # -------------------------------------------------------------- protocol
-    def run(self) -> list[dict]:
-        rows = []
-        bar = self._progress()
-        while self.epoch < self.epochs:
-            rows.append(self.run_epoch())
-            if bar is not None:
-                r = rows[-1]
-                bar.set_postfix(ret=f"{r['eval_return']:.1f}", viol=r["train_violations"], sps=f"{r['train_steps_per_s']:.0f}", refresh=False)
-                bar.update(1)
-        if bar is not None:
-            bar.close()
-        return rows
 
     def run_epoch(self) -> dict:
         c, agent = self.config, self.agent
@@ -372,7 +327,7 @@ class Trainer:
         }
         self.epoch += 1
         t = clock()
-        self._write_row(row)
+        self.write_row(row)
         self._save(start_total)
         timings["save"] = clock() - t
         self.timings = timings
@@ -403,15 +358,6 @@ class Trainer:
         return np.zeros(obs.shape[:-1], np.float32), np.zeros(obs.shape[:-1] + self.env.action_space.shape, np.float32)
 
     # ------------------------------------------------------------ persistence
-    def _write_row(self, row: dict) -> None:
-        append_metrics_row(self.out / "metrics.csv", row)
-        if self.writer is None:
-            self.writer = _tensorboard(self.out)
-        if self.writer:
-            for k in CSV_COLUMNS[2:]:
-                if isinstance(row[k], (int, float)) and not math.isnan(row[k]):
-                    self.writer.add_scalar(k, row[k], row["epoch"])
-
     def _save(self, start_total: int) -> None:
         chunk = self.buffer.since(start_total)
         atomic_write(self.out / "buffer" / f"chunk_{self.epoch - 1:06d}.npz", lambda f: np.savez(f, **chunk))
@@ -470,68 +416,7 @@ class Trainer:
                 chunks.insert(0, {k: z[k] for k in FIELDS})
             have += len(chunks[0]["rew"])
         self.buffer.restore(chunks, state["buffer_total"])
-        # Rows of epochs after the checkpoint (a kill between the CSV and the checkpoint).
-        with open(self.out / "metrics.csv", newline="") as f:
-            rows = list(csv.reader(f))
-        kept = [rows[0]] + [r for r in rows[1:] if int(r[0]) < self.epoch]
-        with open(self.out / "metrics.csv", "w", newline="") as f:
-            csv.writer(f).writerows(kept)
-
-    def _progress(self):
-        if not self.config.progress:
-            return None
-        try:
-            from tqdm import tqdm
-        except ImportError:
-            return None
-        return tqdm(total=self.epochs, initial=self.epoch, desc=f"{self.config.agent} {self.config.env}", unit="epoch")
-
-    def close(self) -> None:
-        self.env.close()
-        for env in self.eval_envs:
-            env.close()
-        if self.writer:
-            self.writer.close()
-
-
-# --------------------------------------------------------------------------- shared protocol helpers
-# Also used by the benchmark harness's loop for third-party agents (``third_party.py``), so
-# that every agent is evaluated on the same episodes and logged in the same columns.
-
-def evaluate_episodes(envs, act_batch, guide_of, seed: int, epoch: int) -> dict:
-    """One deterministic episode on each of ``envs``, in lockstep, seeded by run and epoch.
-
-    ``act_batch(obs, guide_action, lam, steps) -> (actions, guided)`` acts on the
-    ``(N, obs_dim)`` observations of the envs still running (``steps``: how many steps each
-    has taken in its episode) (``guided`` may be ``None`` where the agent does
-    not say); ``guide_of(obs) -> (lam, guide_action)``.  Returns the mean and std of the
-    returns, the evaluation safety violations (steps with ``info["cost"] > 0``) and the share
-    of steps where the guide acted (NaN where unknown).
-    """
-    n = len(envs)
-    base = 1_000_003 * (seed + 1) + 1009 * epoch
-    obs = np.stack([env.reset(seed=base + i)[0] for i, env in enumerate(envs)])
-    returns = np.zeros(n)
-    episode_steps = np.zeros(n, dtype=np.int64)
-    active = np.ones(n, dtype=bool)
-    violations = guided_steps = steps = 0
-    while active.any():
-        idx = np.flatnonzero(active)
-        lam, ga = guide_of(obs[idx])
-        actions, guided = act_batch(obs[idx], ga, lam, episode_steps[idx])
-        guided_steps += math.nan if guided is None else int(np.sum(guided))
-        steps += len(idx)
-        for j, i in enumerate(idx):
-            o, r, term, trunc, info = envs[i].step(actions[j])
-            obs[i] = o
-            returns[i] += r
-            episode_steps[i] += 1
-            violations += int(info.get("cost", 0.0) > 0)
-            if term or trunc:
-                active[i] = False
-    return {"return": float(returns.mean()), "return_std": float(returns.std()), "violations": violations,
-            "guide_share": guided_steps / steps}
-
+        self.drop_rows_after_checkpoint()
 
 class BetaStaysZeroWarning(UserWarning):
     """A scheduled agent's β is 0 for the whole run (its guide term never acts)."""
@@ -555,54 +440,6 @@ def unit_action_bounds(space, env_id: str) -> tuple[np.ndarray | None, np.ndarra
     if np.all(low == -1.0) and np.all(high == 1.0):
         return None, None
     return low, high
-
-
-def clear_run(out: Path) -> None:
-    """Remove what a run killed during its first epoch left (no checkpoint to continue)."""
-    import shutil
-
-    for name in ("metrics.csv", "config.json"):
-        (out / name).unlink(missing_ok=True)
-    for name in ("buffer", "tb"):
-        shutil.rmtree(out / name, ignore_errors=True)
-
-
-def write_metrics_header(path: Path) -> None:
-    with open(path, "w", newline="") as f:
-        csv.writer(f).writerow(CSV_COLUMNS)
-
-
-def append_metrics_row(path: Path, row: dict) -> None:
-    """Append one epoch's row (a dict with every key of ``CSV_COLUMNS``) to ``metrics.csv``."""
-    with open(path, "a", newline="") as f:
-        csv.writer(f).writerow([row[k] for k in CSV_COLUMNS])
-
-
-def _tensorboard(out: Path):
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-    except ImportError:  # tensorboard is optional
-        return False
-    return SummaryWriter(str(out / "tb"))
-
-
-def versions() -> dict:
-    import platform
-
-    from importlib.metadata import PackageNotFoundError, version
-
-    import mujoco
-
-    try:
-        dm_control_version = version("dm-control")
-    except PackageNotFoundError:
-        dm_control_version = "not installed"
-
-    return {
-        "rllg_envs": rllg_envs.__version__, "python": platform.python_version(), "torch": torch.__version__,
-        "gymnasium": gym.__version__, "numpy": np.__version__, "mujoco": mujoco.__version__,
-        "dm_control": dm_control_version, "machine": platform.machine(),
-    }
 
 
 def train(config: TrainConfig, resume: bool = False, guide: Guide | None = None) -> list[dict]:

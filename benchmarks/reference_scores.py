@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 import rllg_envs
+from rllg_envs.episodes import run_episodes
 from rllg_envs.rollouts import run_policy
 from rllg_envs.scores import REFERENCE_SCORES
 
@@ -104,17 +105,10 @@ def sac(task: str, epochs: int = SAC_EPOCHS, compile: bool = True) -> None:
     n = len(arrays) // 2
     policy = MLPPolicyGuide([(arrays[f"w{i}"], arrays[f"b{i}"]) for i in range(n)], lambda o: np.zeros(len(o)))
     env = gym.make(task, guide=None)
-    returns, violations = [], 0
-    for ep in range(EPISODES):
-        obs, _ = env.reset(seed=SEED + ep)
-        total, done = 0.0, False
-        while not done:
-            obs, r, term, trunc, info = env.step(policy.action(obs))
-            total += r
-            violations += int(info["cost"] > 0)
-            done = term or trunc
-        returns.append(total)
+    episodes = [run_episodes([env], lambda obs, infos, steps: policy.action(obs), [SEED + ep])[0]
+                for ep in range(EPISODES)]
     env.close()
+    returns, violations = [e.ret for e in episodes], sum(e.violations for e in episodes)
     data = _load()
     row = data["tasks"].setdefault(task, {})
     measured = _entry(returns, {"violations": violations, "budget": f"SAC after {epochs}k env steps, seed 0",

@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 
 import rllg_envs
+from rllg_envs.episodes import switched_policy
 
 IMG = Path(__file__).resolve().parent / "img"
 
@@ -37,17 +38,14 @@ def frame(task: str, size=(400, 400), seed: int = 0, steps: int = 100) -> np.nda
     """One ``rgb_array`` frame after ``steps`` steps of the switched policy."""
     width, height = size
     env = gym.make(task, render_mode="rgb_array", width=width, height=height)
-    rng = np.random.default_rng(seed)
+    switched = switched_policy(env.action_space, np.random.default_rng(seed))
     try:
-        _, info = env.reset(seed=seed)
+        obs, info = env.reset(seed=seed)
         for _ in range(steps):
-            if info.get("lambda", 0.0) >= 0.5 and "guide_action" in info:
-                action = info["guide_action"]
-            else:
-                action = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
-            _, _, terminated, truncated, info = env.step(action)
+            (action,), _ = switched(obs[None], [info], None)
+            obs, _, terminated, truncated, info = env.step(action)
             if terminated or truncated:
-                _, info = env.reset()
+                obs, info = env.reset()
         return np.asarray(env.render())
     finally:
         env.close()

@@ -17,10 +17,10 @@ import gymnasium as gym
 import numpy as np
 
 from rllg_envs._errors import did_you_mean
+from rllg_envs.episodes import LAMBDA_THRESHOLD, run_episodes, switched_policy, uniform_policy
 from rllg_envs.registration import make_guide
 
 POLICIES = ("random", "switched", "guide")
-LAMBDA_THRESHOLD = 0.5
 
 
 @dataclass
@@ -47,25 +47,20 @@ def run_policy(task: str, policy: str, episodes: int, seed: int) -> RolloutStats
     # The random policy keeps the task's default guide too: it reports λ for the share.
     env = gym.make(task) if policy == "random" else gym.make(task, guide=make_guide(task))
     rng = np.random.default_rng(seed)
-    returns, violations, trusted, steps = [], 0, 0, 0
-    for episode in range(episodes):
-        obs, info = env.reset(seed=seed + episode)
-        total, done = 0.0, False
-        while not done:
-            confident = info["lambda"] >= LAMBDA_THRESHOLD
-            trusted += confident
-            if policy == "guide" or (policy == "switched" and confident):
-                action = info["guide_action"]
-            else:
-                action = rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
-            obs, reward, terminated, truncated, info = env.step(action)
-            total += reward
-            violations += int(info["cost"] > 0)
-            steps += 1
-            done = terminated or truncated
-        returns.append(total)
+    choose = {"switched": switched_policy(env.action_space, rng, LAMBDA_THRESHOLD),
+              "random": uniform_policy(env.action_space, rng),
+              "guide": lambda obs, infos, steps: np.stack([info["guide_action"] for info in infos])}[policy]
+
+    def act(obs, infos, steps):  # the share is of λ >= threshold steps, whoever acts
+        out = choose(obs, infos, steps)
+        return (out[0] if isinstance(out, tuple) else out), [info["lambda"] >= LAMBDA_THRESHOLD for info in infos]
+
+    # One env, episode after episode: one random stream, as the reference scores were measured.
+    runs = [run_episodes([env], act, [seed + episode])[0] for episode in range(episodes)]
     env.close()
-    return RolloutStats(task, policy, returns, violations, trusted / steps, steps)
+    steps = sum(e.steps for e in runs)
+    return RolloutStats(task, policy, [e.ret for e in runs], sum(e.violations for e in runs),
+                        sum(e.guided for e in runs) / steps, steps)
 
 
 def report(tasks, episodes: int = 5, seed: int = 0, policies=POLICIES) -> list[RolloutStats]:

@@ -8,8 +8,11 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import rllg_envs  # noqa: E402
+from rllg_envs import episodes  # noqa: E402
+from rllg_envs.episodes import each, run_episodes  # noqa: E402
 
-ALL_TASKS = sorted(rllg_envs.TASKS)
+#: The built-in tasks (tests/test_own_task.py registers a user's task too).
+ALL_TASKS = sorted(spec.id for spec in rllg_envs.registration.builtin_tasks())
 
 
 @pytest.fixture(params=ALL_TASKS)
@@ -18,29 +21,19 @@ def task_id(request):
 
 
 def rollout(env, policy, seed, max_steps=None):
-    """Run one episode; returns (total reward, total cost, steps, terminated)."""
-    obs, info = env.reset(seed=seed)
-    total = cost = 0.0
-    steps = 0
-    while True:
-        obs, r, term, trunc, info = env.step(policy(obs, info))
-        total += r
-        cost += info["cost"]
-        steps += 1
-        if term or trunc or (max_steps is not None and steps >= max_steps):
-            return total, cost, steps, term
+    """One episode of a one-observation ``policy(obs, info)``, through the package's episode
+    loop; returns (total reward, total cost, steps, terminated)."""
+    costs = []
+    episode = run_episodes([env], each(policy), [seed], max_steps=max_steps,
+                           on_step=lambda i, obs, reward, info: costs.append(info["cost"]))[0]
+    return episode.ret, float(sum(costs)), episode.steps, episode.terminated
 
 
 def switched_policy(env, rng):
-    """Guide where λ = 1, uniform random actions elsewhere."""
-    low, high = env.action_space.low, env.action_space.high
-
-    def act(obs, info):
-        if info["lambda"] >= 0.5:
-            return info["guide_action"]
-        return rng.uniform(low, high).astype(np.float32)
-
-    return act
+    """Guide where λ ≥ 0.5, uniform random actions elsewhere: the package's switched policy,
+    one observation at a time."""
+    batched = episodes.switched_policy(env.action_space, rng)
+    return lambda obs, info: batched(obs[None], [info], None)[0][0]
 
 
 def held_random_policy(env, rng, hold=10):

@@ -15,7 +15,7 @@ import bench_agents  # noqa: E402,F401  (registers BenchToy/CostEvery5-v0)
 from rllg_envs.baselines import bench, metrics, report  # noqa: E402
 from rllg_envs.baselines.cli import main as cli_main  # noqa: E402
 from rllg_envs.baselines.third_party import AgentLoadError, load_agent_class  # noqa: E402
-from rllg_envs.baselines.trainer import CSV_COLUMNS  # noqa: E402
+from rllg_envs.baselines.epoch_loop import CSV_COLUMNS  # noqa: E402
 
 TASK = "RLLG/PointCircle-v0"  # 250-step episodes, a scripted guide
 TINY = ["--epochs", "2", "--steps-per-epoch", "200", "--eval-episodes", "1", "--start-steps", "100", "--no-compile"]

@@ -10,9 +10,12 @@ import pytest
 
 import rllg_envs
 from rllg_envs import confidence, degrade, make_guide, normalize_score
+from rllg_envs.episodes import each, run_episodes
 from rllg_envs.guide import DegradedGuide, observation_noise
 from rllg_envs.guides import trained
 from rllg_envs.guides.trained import GuideWeightsError, load_guide, read_manifest
+
+from conftest import ALL_TASKS
 
 TRAINED = {"ball_in_cup": "RLLG/BallInCup-v0", "point_mass": "RLLG/PointMass-v0", "point_fall": "RLLG/PointFall-v0"}
 
@@ -126,14 +129,10 @@ def _guide_alone(task, seeds, **kwargs):
     env = gym.make(task, **kwargs)
     out = []
     for seed in seeds:
-        obs, info = env.reset(seed=seed)
-        total, done, trace = 0.0, False, []
-        while not done:
-            obs, r, term, trunc, info = env.step(info["guide_action"])
-            total += r
-            trace.append(obs)
-            done = term or trunc
-        out.append((total, np.stack(trace)))
+        trace = []
+        episode = run_episodes([env], each(lambda obs, info: info["guide_action"]), [seed],
+                               on_step=lambda i, obs, reward, info: trace.append(obs))[0]
+        out.append((episode.ret, np.stack(trace)))
     env.close()
     return out
 
@@ -201,7 +200,7 @@ def test_noise_bias_slowdown_act_as_documented():
         degrade(base, soft_lambda=0.1)
 
 
-@pytest.mark.parametrize("task", sorted(rllg_envs.TASKS))
+@pytest.mark.parametrize("task", ALL_TASKS)
 def test_soft_lambda_ramps_inside_the_hard_region(task):
     hard, margin = rllg_envs.task_spec(task).confidence, rllg_envs.task_spec(task).margin
     obs = _obs(task)
@@ -240,7 +239,7 @@ def test_env_kwarg_degrades_only_the_guide():
 
 # --- reference scores -------------------------------------------------------------------
 def test_reference_scores_cover_every_task():
-    for task in rllg_envs.TASKS:
+    for task in ALL_TASKS:
         scores = rllg_envs.reference_scores(task)
         for policy in ("random", "switched"):
             assert scores[policy]["episodes"] >= 20 and "seeds" in scores[policy]
@@ -249,7 +248,7 @@ def test_reference_scores_cover_every_task():
 
 def test_normalize_score():
     kept = 0
-    for task in rllg_envs.TASKS:
+    for task in ALL_TASKS:
         s = rllg_envs.reference_scores(task)
         if s["sac"] is None:
             with pytest.raises(ValueError, match="no 'sac' reference score: SAC did not learn"):
