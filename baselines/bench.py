@@ -47,7 +47,7 @@ import rllg_envs
 from rllg_envs.baselines import report
 from rllg_envs.baselines.agents import AGENTS, SCHEDULED
 from rllg_envs.baselines.config import has_delta_schedule, task_defaults
-from rllg_envs.baselines.trainer import AGENT_PARAMS
+from rllg_envs.baselines.run_config import AGENT_PARAMS, check_protocol_fields, protocol_default
 
 #: Grid keys that only reference agents understand.
 REFERENCE_ONLY = tuple(k for k in AGENT_PARAMS if k not in ("hidden", "replay_size", "batch_size"))
@@ -63,19 +63,17 @@ PROTOCOL_FIELDS = ("steps_per_epoch", "eval_episodes", "start_steps")
 # --------------------------------------------------------------------------- the grid
 @dataclass(frozen=True)
 class Protocol:
-    epochs: int | None = None  # None: the task's (paper: 1000 or 2000)
-    steps_per_epoch: int = 1000
-    eval_episodes: int = 5
-    start_steps: int = 1000
-    compile: bool = True
+    """What every run of a sweep shares: TrainConfig's "protocol" fields (their defaults
+    and checks are TrainConfig's, :mod:`rllg_envs.baselines.run_config`)."""
+
+    epochs: int | None = protocol_default("epochs")  # None: the task's (paper: 1000 or 2000)
+    steps_per_epoch: int = protocol_default("steps_per_epoch")
+    eval_episodes: int = protocol_default("eval_episodes")
+    start_steps: int = protocol_default("start_steps")
+    compile: bool = protocol_default("compile")
 
     def __post_init__(self):
-        for name in ("epochs", "steps_per_epoch", "eval_episodes"):
-            value = getattr(self, name)
-            if value is not None and value < 1:
-                raise ValueError(f"--{name.replace('_', '-')} must be positive, got {value}")
-        if self.start_steps < 0:
-            raise ValueError(f"--start-steps must be >= 0, got {self.start_steps}")
+        check_protocol_fields(self, as_flags=True)
 
 
 @dataclass(frozen=True)

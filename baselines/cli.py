@@ -13,12 +13,13 @@ import warnings
 
 import rllg_envs
 from rllg_envs import UnknownGuideError, UnknownTaskError
+from rllg_envs.baselines import run_config
+from rllg_envs.baselines.run_config import AGENT_NAMES, PROTOCOL_OPTIONS
 
 #: Errors that are the user's input, reported as one line rather than a traceback.
 USAGE_ERRORS: tuple[type[Exception], ...] = (
     UnknownTaskError, UnknownGuideError, ValueError, FileExistsError, FileNotFoundError,
 )
-AGENT_NAMES = ("sac", "sag", "naive-sag", "pig", "pag", "rg", "jsrl", "residual")
 
 
 def _rollouts(args) -> int:
@@ -32,44 +33,16 @@ def _rollouts(args) -> int:
     return 0
 
 
-def _hidden(text: str) -> tuple[int, ...]:
-    try:
-        sizes = tuple(int(s) for s in text.split("-"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"hidden sizes look like 64-64, got {text!r}") from None
-    if not sizes or min(sizes) < 1:
-        raise argparse.ArgumentTypeError(f"hidden sizes must be positive, got {text!r}")
-    return sizes
-
-
-def _period(text: str):
-    if text == "auto":
-        return text
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"a positive integer or 'auto', got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"a positive integer or 'auto', got {text!r}")
-    return value
-
-
 def _train(args) -> int:
     try:
         from rllg_envs.baselines.trainer import TrainConfig, train
     except ImportError as err:
         sys.exit(f"rllg train needs the agents extra (torch): pip install 'rllg-envs[agents]' ({err})")
-    out = args.out or f"runs/{args.env.replace('/', '_')}/{args.agent}/seed{args.seed}"
-    period = args.schedule_period
-    config = TrainConfig(
-        agent=args.agent, env=args.env, seed=args.seed, epochs=args.epochs, steps_per_epoch=args.steps_per_epoch,
-        eval_episodes=args.eval_episodes, start_steps=args.start_steps, hidden=args.hidden,
-        replay_size=args.replay_size, phi=args.phi, beta=args.beta, delta=args.delta,
-        schedule_period=period if period in (None, "auto") else int(period), update_mode=args.update_mode,
-        fuse=args.fuse, jsrl_stages=args.jsrl_stages, jsrl_tolerance=args.jsrl_tolerance, jsrl_random=args.jsrl_random,
-        residual_scale=args.residual_scale, out=out, compile=not args.no_compile, progress=not args.quiet,
-    )
-    print(f"{args.agent} on {args.env}, seed {args.seed}: one row per epoch in {out}/metrics.csv "
+    config = TrainConfig(**run_config.from_args(args, run_config.flag_names()))
+    if args.out is None:
+        config.out = f"runs/{config.env.rpartition(':')[2].replace('/', '_')}/{config.agent}/seed{config.seed}"
+    out = config.out
+    print(f"{args.agent} on {args.env}, seed {config.seed}: one row per epoch in {out}/metrics.csv "
           "(progress: ret = mean evaluation return, viol = training safety violations so far, "
           "sps = training steps per second; every column: docs/agents.md)", flush=True)
     try:
@@ -81,7 +54,7 @@ def _train(args) -> int:
         return 130
     if rows:
         last = rows[-1]
-        print(f"{args.agent} on {args.env}, seed {args.seed}: epoch {last['epoch']} eval return "
+        print(f"{args.agent} on {args.env}, seed {config.seed}: epoch {last['epoch']} eval return "
               f"{last['eval_return']:.1f}, training violations {last['train_violations']}; metrics in {out}/metrics.csv")
     else:
         print(f"{out}: already complete")
@@ -112,9 +85,7 @@ def _bench(args) -> int:
         from rllg_envs.baselines import bench
     except ImportError as err:
         sys.exit(f"rllg bench needs the agents extra (torch): pip install 'rllg-envs[agents]' ({err})")
-    protocol = bench.Protocol(epochs=args.epochs, steps_per_epoch=args.steps_per_epoch,
-                              eval_episodes=args.eval_episodes, start_steps=args.start_steps,
-                              compile=not args.no_compile)
+    protocol = bench.Protocol(**run_config.from_args(args, PROTOCOL_OPTIONS))
     if args.preset:
         from rllg_envs.baselines import presets
 
@@ -170,41 +141,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_rollouts)
 
     p = sub.add_parser("train", help="train a reference agent under the paper's protocol")
-    p.add_argument("--agent", required=True, choices=AGENT_NAMES)
-    p.add_argument("--env", "--task", dest="env", required=True, help="task id, e.g. RLLG/SafeCartpole-v0")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--epochs", type=int, help="default: the task's (paper: 1000 or 2000)")
-    p.add_argument("--steps-per-epoch", type=int, default=1000)
-    p.add_argument("--eval-episodes", type=int, default=5)
-    p.add_argument("--start-steps", type=int, default=1000,
-                   help="uniform random π_θ actions for this many first steps (default 1000: epoch 0's collection, "
-                        "the authors' n_initial_env_steps)")
-    p.add_argument("--update-mode", choices=("epoch", "interleaved"), default="epoch",
-                   help="epoch (default, the paper's): collect the epoch's steps with the policy frozen, then as "
-                        "many updates, fused per compiled call; interleaved: one update after every step")
-    p.add_argument("--fuse", type=int, help="updates per compiled call in the epoch mode (default 4)")
-    p.add_argument("--hidden", type=_hidden, help="hidden sizes, e.g. 64-64 (default: the task's)")
-    p.add_argument("--replay-size", type=int)
-    p.add_argument("--phi", type=float, help="PAG: bound Φ of the perturbation")
-    p.add_argument("--beta", type=float, help="PIG/RG: β₀; PAG: scale of β_PAG")
-    p.add_argument("--delta", type=float, help="decay/growth factor δ of the β schedule (κ = epoch // period)")
-    p.add_argument("--schedule-period", type=_period,
-                   help="epochs per step of κ = ⌊epoch / period⌋ in the β schedule (default 50, the paper's period); "
-                        "auto: scaled to this run's budget so κ ends where the paper's does, "
-                        "50 × epochs / the paper's epochs for the task (a fraction for short runs)")
-    p.add_argument("--jsrl-stages", type=int, help="JSRL: curriculum stages from h = H (the time limit) to 0 (default 10)")
-    p.add_argument("--jsrl-tolerance", type=float,
-                   help="JSRL: lower h when the evaluation return is within this share of the best so far (default 0.05)")
-    p.add_argument("--jsrl-random", action="store_true",
-                   help="JSRL-Random: each training episode hands over at a step drawn uniformly from [0, h]")
-    p.add_argument("--residual-scale", type=float,
-                   help="residual: the executed action is clip(a_g + scale·r, −1, 1), r ~ π_θ in [−1, 1] (default 1)")
-    p.add_argument("--out", help="run directory (default runs/<task>/<agent>/seed<N>)")
+    # Every flag is a field of TrainConfig (rllg_envs.baselines.run_config), with its help.
+    run_config.add_flags(p)
     p.add_argument("--resume", action="store_true",
                    help="continue the run in --out; the other flags must repeat the run's own settings (a "
                         "mismatch is refused, naming the fields) except --epochs, which may extend it")
-    p.add_argument("--no-compile", action="store_true", help="eager updates (slower; no compile time)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
 
     p = sub.add_parser("bench", help="a sweep of agents x tasks x seeds (x hyper-parameters) under the paper's protocol",
@@ -221,11 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", default="0-4", help="e.g. 0-4 (inclusive) or 0,1,2 (default 0-4: the paper's 5)")
     p.add_argument("--grid", action="append", metavar="KEY=V1,V2",
                    help="repeatable hyper-parameter axis, e.g. phi=0.3,0.5 or delta=0.8,0.9 or hidden=64-64,256-256")
-    p.add_argument("--epochs", type=int, help="default: the task's (paper: 1000 or 2000)")
-    p.add_argument("--steps-per-epoch", type=int, default=1000)
-    p.add_argument("--eval-episodes", type=int, default=5)
-    p.add_argument("--start-steps", type=int, default=1000)
-    p.add_argument("--no-compile", action="store_true", help="eager updates for the reference agents")
+    run_config.add_flags(p, names=PROTOCOL_OPTIONS)  # the protocol's fields of TrainConfig, shared by every agent
     p.add_argument("--out", default="runs/bench", help="sweep directory (default runs/bench)")
     p.add_argument("--backend", choices=("local", "ray"), default="local")
     p.add_argument("--workers", type=int, help="local backend: parallel processes (default: the cores; 0: in this process)")

@@ -59,6 +59,7 @@ import numpy as np
 import rllg_envs  # noqa: F401  (registers the RLLG/ tasks)
 from rllg_envs.baselines.config import task_defaults
 from rllg_envs.baselines.epoch_loop import EpochLoop, atomic_write, evaluate_episodes
+from rllg_envs.baselines.run_config import check_protocol_fields, protocol_default
 from rllg_envs.registration import lookup
 
 #: Context keywords given to ``__init__`` only where its signature names them.
@@ -128,26 +129,23 @@ def accepted_keywords(cls: type) -> tuple[set[str], bool]:
 
 @dataclass
 class ProtocolConfig:
-    """A run of a third-party agent; the fields mirror :class:`~rllg_envs.baselines.trainer.TrainConfig`."""
+    """A run of a third-party agent: TrainConfig's protocol fields (same defaults and checks,
+    :mod:`rllg_envs.baselines.run_config`) plus the agent's own keyword arguments."""
 
     agent: str  # module:Class or sb3:ALGO
     env: str
     seed: int = 0
-    epochs: int | None = None  # default: the task's
-    steps_per_epoch: int = 1000
-    eval_episodes: int = 5
-    start_steps: int = 1000
+    epochs: int | None = protocol_default("epochs")  # default: the task's
+    steps_per_epoch: int = protocol_default("steps_per_epoch")
+    eval_episodes: int = protocol_default("eval_episodes")
+    start_steps: int = protocol_default("start_steps")
     out: str = "runs/run"
     agent_kwargs: dict = field(default_factory=dict)
     env_kwargs: dict = field(default_factory=dict)
     progress: bool = True
 
     def validate(self) -> None:
-        for name in ("steps_per_epoch", "eval_episodes"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if self.epochs is not None and self.epochs < 1:
-            raise ValueError(f"epochs must be positive, got {self.epochs}")
+        check_protocol_fields(self)
 
 
 class ProtocolTrainer(EpochLoop):

@@ -29,111 +29,23 @@ import math
 import pickle
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
 
-import rllg_envs
 from rllg_envs.baselines.agents import AGENTS, make_agent
-from rllg_envs.baselines.epoch_loop import EpochLoop, atomic_write, clear_run, evaluate_episodes
 from rllg_envs.baselines.config import (
-    SCHEDULE_PERIOD, beta_schedule, has_delta_schedule, is_attractive, task_defaults, with_overrides,
+    SCHEDULE_PERIOD, beta_schedule, is_attractive, task_defaults, with_overrides,
 )
+from rllg_envs.baselines.epoch_loop import EpochLoop, atomic_write, clear_run, evaluate_episodes
 from rllg_envs.baselines.replay import FIELDS, ReplayBuffer
+from rllg_envs.baselines.run_config import AGENT_PARAMS, RESUMABLE_CHANGES, TrainConfig
 from rllg_envs.baselines.sac import SACConfig
 from rllg_envs.guide import Guide
-from rllg_envs.registration import bare_id, lookup
-
-#: How an epoch's updates are scheduled (see the module docstring).
-UPDATE_MODES = ("epoch", "interleaved")
-#: The agent's hyper-parameters among TrainConfig's fields (the bench grid's keys for the
-#: reference agents); a run's ``config.json`` names those it sets ("params").
-AGENT_PARAMS = ("phi", "beta", "delta", "schedule_period", "lambda_threshold", "update_mode", "fuse",
-                "jsrl_stages", "jsrl_tolerance", "jsrl_random", "residual_scale", "hidden", "replay_size", "batch_size")
-#: Options that only one agent reads.
-AGENT_ONLY = {"jsrl_stages": "jsrl", "jsrl_tolerance": "jsrl", "jsrl_random": "jsrl", "residual_scale": "residual"}
-#: Fields of a run's configuration that ``--resume`` may change: the budget and how it is
-#: computed, never what is computed.
-RESUMABLE_CHANGES = ("epochs", "out", "progress", "compile", "fuse")
-
-
-@dataclass
-class TrainConfig:
-    agent: str
-    env: str
-    seed: int = 0
-    epochs: int | None = None  # default: the task's
-    steps_per_epoch: int = 1000
-    eval_episodes: int = 5
-    start_steps: int = 1000  # π_θ's actions are uniform random before this many steps
-    update_mode: str = "epoch"  # "epoch": collect, then train (the paper's); "interleaved"
-    fuse: int | None = None  # updates per compiled call in "epoch" mode (default: the agent's)
-    batch_size: int = 256
-    lambda_threshold: float = 0.5
-    hidden: tuple[int, ...] | None = None
-    replay_size: int | None = None
-    phi: float | None = None
-    beta: float | None = None
-    delta: float | None = None
-    schedule_period: int | str | None = None  # epochs per step of κ; default the paper's 50; "auto": scaled
-    jsrl_stages: int | None = None  # JSRL's curriculum stages (default: the task's)
-    jsrl_tolerance: float | None = None  # JSRL's tolerance (default: the task's)
-    jsrl_random: bool = False  # JSRL-Random: a random hand-over step per training episode
-    residual_scale: float | None = None  # residual RL's output scale (default: the task's)
-    out: str = "runs/run"
-    compile: bool = True
-    progress: bool = True
-    env_kwargs: dict = field(default_factory=dict)
-
-    def validate(self) -> None:
-        if self.agent not in AGENTS:
-            raise ValueError(f"unknown agent {self.agent!r}; choose from {sorted(AGENTS)}")
-        check_env_id(self.env)
-        scheduled = {"pig", "pag", "rg"}
-        if self.beta is not None and self.agent not in scheduled:
-            raise ValueError(f"--beta does not apply to agent {self.agent} (only to {sorted(scheduled)})")
-        if self.phi is not None and self.agent != "pag":
-            raise ValueError(f"--phi does not apply to agent {self.agent} (only to pag)")
-        for name, agent in AGENT_ONLY.items():
-            if getattr(self, name) not in (None, False) and self.agent != agent:
-                raise ValueError(f"--{name.replace('_', '-')} does not apply to agent {self.agent} (only to {agent})")
-        if self.jsrl_stages is not None and self.jsrl_stages < 1:
-            raise ValueError(f"jsrl_stages must be >= 1, got {self.jsrl_stages}")
-        if self.jsrl_tolerance is not None and not self.jsrl_tolerance >= 0:
-            raise ValueError(f"jsrl_tolerance must be >= 0, got {self.jsrl_tolerance}")
-        if self.residual_scale is not None and not self.residual_scale > 0:
-            raise ValueError(f"residual_scale must be positive, got {self.residual_scale}")
-        for name in ("delta", "schedule_period"):
-            if getattr(self, name) is not None and not has_delta_schedule(self.agent, self.env):
-                raise ValueError(
-                    f"--{name.replace('_', '-')} does not apply to agent {self.agent} on {self.env}: "
-                    "its β is constant there"
-                )
-        if self.schedule_period is not None and self.schedule_period != "auto" and (
-                not isinstance(self.schedule_period, int) or self.schedule_period < 1):
-            raise ValueError(f"schedule_period must be an integer >= 1 or 'auto', got {self.schedule_period!r}")
-        if self.update_mode not in UPDATE_MODES:
-            raise ValueError(f"update_mode must be one of {UPDATE_MODES}, got {self.update_mode!r}")
-        if self.fuse is not None and self.fuse < 1:
-            raise ValueError(f"fuse must be >= 1, got {self.fuse}")
-        if self.start_steps < 0:
-            raise ValueError(f"start_steps must be >= 0, got {self.start_steps}")
-        for name in ("steps_per_epoch", "eval_episodes", "batch_size"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
-        if self.epochs is not None and self.epochs < 1:
-            raise ValueError(f"epochs must be positive, got {self.epochs}")
-
-
-def check_env_id(env_id: str) -> None:
-    """Refuse an unknown env id before anything is built: an RLLG id with "did you mean",
-    any other through Gymnasium's own message.  A "module:" prefix is imported first."""
-    if lookup(env_id) is None:
-        bare = bare_id(env_id)
-        rllg_envs.task_spec(bare) if bare.startswith("RLLG/") else gym.spec(bare)
+from rllg_envs.registration import lookup
 
 
 class Trainer(EpochLoop):

@@ -34,7 +34,8 @@ import gymnasium as gym
 import torch
 
 import rllg_envs  # noqa: F401
-from rllg_envs.baselines.trainer import UPDATE_MODES, TrainConfig, Trainer
+from rllg_envs.baselines.run_config import UPDATE_MODES
+from rllg_envs.baselines.trainer import TrainConfig, Trainer
 
 PARTS = ("act", "env", "guide", "insert", "update", "eval", "save")
 
