@@ -77,7 +77,7 @@ class SAG(_Switching, SAC):
         action, entropy = super().next_action(params, batch, noise, hyper)
         guided = batch["next_lam"] >= self.config.lambda_threshold
         # The guide is deterministic: no entropy term where it acts.
-        return torch.where(guided[:, None], batch["next_ga"], action), torch.where(guided, 0.0, entropy)
+        return torch.where(guided[:, None], batch["next_guide_action"], action), torch.where(guided, 0.0, entropy)
 
 
 class NaiveSAG(_Switching, SAC):
@@ -95,7 +95,7 @@ class PIG(_Scheduled, SAC):
     uses_guide = True
 
     def actor_extra_loss(self, mean, log_std, batch, hyper):
-        log_likelihood = nets.log_prob_of_action(mean, log_std, batch["ga"])
+        log_likelihood = nets.log_prob_of_action(mean, log_std, batch["guide_action"])
         return -hyper["beta"] * (batch["lam"] * log_likelihood).mean()
 
 
@@ -107,7 +107,7 @@ class RG(_Scheduled, SAC):
 
     def shaped_reward(self, params, batch, hyper):
         mean, log_std = self.policy(params, batch["obs"])
-        metric = nets.log_prob_of_action(mean, log_std, batch["ga"])
+        metric = nets.log_prob_of_action(mean, log_std, batch["guide_action"])
         return batch["rew"] + hyper["beta"] * batch["lam"] * metric
 
 
@@ -147,14 +147,14 @@ class PAG(_Switching, _Scheduled, SAC):
 
     def next_action(self, params, batch, noise, hyper):
         action, entropy = SAC.next_action(self, params, batch, noise, hyper)
-        xi, _ = self.perturbation(params, batch["next_obs"], batch["next_ga"], noise["xi_next"])
-        perturbed = (batch["next_ga"] + hyper["beta"] * xi).clamp(-1.0, 1.0)
+        xi, _ = self.perturbation(params, batch["next_obs"], batch["next_guide_action"], noise["xi_next"])
+        perturbed = (batch["next_guide_action"] + hyper["beta"] * xi).clamp(-1.0, 1.0)
         guided = batch["next_lam"] >= self.config.lambda_threshold
         return torch.where(guided[:, None], perturbed, action), torch.where(guided, 0.0, entropy)
 
     def xi_loss(self, xi_params, params, batch, noise):
-        xi, logp = self.perturbation(xi_params, batch["obs"], batch["ga"], noise["xi"])
-        q = self.q_values(params, batch["obs"], (batch["ga"] + xi).clamp(-1.0, 1.0)).min(0).values
+        xi, logp = self.perturbation(xi_params, batch["obs"], batch["guide_action"], noise["xi"])
+        q = self.q_values(params, batch["obs"], (batch["guide_action"] + xi).clamp(-1.0, 1.0)).min(0).values
         weight = batch["lam"]
         norm = weight.sum().clamp(min=1.0)  # a mean over the states where the guide is trusted
         alpha = params["xlog_alpha"].exp().detach()

@@ -15,6 +15,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from rllg_envs.guides.trained import ACTIVATIONS as NUMPY_ACTIVATIONS
+
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 # Guide actions may sit exactly on the action bounds (scripted guides push at ±1), where
 # atanh is infinite; their log-density is evaluated this far inside the bounds.
@@ -81,11 +83,13 @@ def log_prob_of_action(mean: Tensor, log_std: Tensor, action: Tensor) -> Tensor:
     return squash_log_prob(torch.atanh(a), mean, log_std)
 
 
-NUMPY_ACTIVATIONS = {"relu": lambda x: np.maximum(x, 0.0), "tanh": np.tanh}
-
-
 def numpy_tanh_gaussian(params: dict[str, Tensor], prefix: str, x: np.ndarray, depth: int, activation: str):
-    """(mean, log_std) of a tanh-Gaussian MLP head, in numpy, from the torch parameters."""
+    """(mean, log_std) of a tanh-Gaussian MLP head, in numpy, from the torch parameters.
+
+    The trained guides' forward (``rllg_envs.guides.trained``) multiplies with einsum so that
+    a batch equals a loop over it exactly; acting here keeps BLAS's ``@`` (faster, and the
+    agents' seeded results depend on its rounding).  The activations are the guides'.
+    """
     act = NUMPY_ACTIVATIONS[activation]
     for i in range(depth):
         x = x @ params[f"{prefix}w{i}"].detach().numpy() + params[f"{prefix}b{i}"].detach().numpy()

@@ -17,14 +17,16 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-FIELDS = ("obs", "act", "rew", "next_obs", "done", "lam", "ga", "next_lam", "next_ga")
+FIELDS = ("obs", "act", "rew", "next_obs", "done", "lam", "guide_action", "next_lam", "next_guide_action")
+#: The names two fields had in the replay chunks of runs made before they were spelled out.
+OLD_FIELD_NAMES = {"guide_action": "ga", "next_guide_action": "next_ga"}
 
 
 def columns(obs_dim: int, act_dim: int) -> dict[str, tuple[int, int, bool]]:
     """Each field's ``(first column, width, scalar)`` in a row of the buffer."""
     widths = {
         "obs": obs_dim, "act": act_dim, "rew": 0, "next_obs": obs_dim, "done": 0,
-        "lam": 0, "ga": act_dim, "next_lam": 0, "next_ga": act_dim,
+        "lam": 0, "guide_action": act_dim, "next_lam": 0, "next_guide_action": act_dim,
     }
     layout, start = {}, 0
     for name in FIELDS:
@@ -64,7 +66,7 @@ class ReplayBuffer:
     def __len__(self) -> int:
         return min(self.total, self.capacity)
 
-    def add(self, obs, act, rew, next_obs, done, lam, ga, next_lam, next_ga) -> None:
+    def add(self, obs, act, rew, next_obs, done, lam, guide_action, next_lam, next_guide_action) -> None:
         i = self.total % self.capacity
         d = self.data
         d["obs"][i] = obs
@@ -73,9 +75,9 @@ class ReplayBuffer:
         d["next_obs"][i] = next_obs
         d["done"][i] = done
         d["lam"][i] = lam
-        d["ga"][i] = ga
+        d["guide_action"][i] = guide_action
         d["next_lam"][i] = next_lam
-        d["next_ga"][i] = next_ga
+        d["next_guide_action"][i] = next_guide_action
         self.total += 1
 
     @property

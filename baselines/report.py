@@ -45,8 +45,8 @@ from rllg_envs.baselines import metrics
 from rllg_envs.registration import TASKS, lookup
 
 #: Display names and order of the reference agents (the paper's table first).
-AGENT_NAMES = {"sac": "SAC", "sag": "SAG", "pig": "PIG", "pag": "PAG", "naive-sag": "naive SAG", "rg": "RG",
-               "jsrl": "JSRL", "residual": "residual"}
+AGENT_LABELS = {"sac": "SAC", "sag": "SAG", "pig": "PIG", "pag": "PAG", "naive-sag": "naive SAG", "rg": "RG",
+                "jsrl": "JSRL", "residual": "residual"}
 #: The paper's Table (normalised AUC, mean ± std over 5 seeds, 1000–2000 epochs).
 PAPER_AUC = {
     "RLLG/BallInCup-v0": {"sac": (0.73, 0.06), "sag": (0.74, 0.08), "pig": (0.90, 0.01), "pag": (0.95, 0.01)},
@@ -133,11 +133,11 @@ class Report:
 
 
 def agent_name(agent: str) -> str:
-    return AGENT_NAMES.get(agent, agent)
+    return AGENT_LABELS.get(agent, agent)
 
 
 def agent_key(agent: str):
-    order = list(AGENT_NAMES)
+    order = list(AGENT_LABELS)
     return (order.index(agent), "") if agent in order else (len(order), agent)
 
 

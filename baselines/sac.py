@@ -185,7 +185,7 @@ class SAC:
         """Action at s' for the critic target, and the entropy term α·log π to subtract."""
         mean, log_std = self.policy(params, batch["next_obs"])
         action, logp = nets.sample_tanh_gaussian(mean, log_std, noise["pi_next"])
-        return self.executed_action(action, batch["next_ga"]), params["log_alpha"].exp() * logp
+        return self.executed_action(action, batch["next_guide_action"]), params["log_alpha"].exp() * logp
 
     def shaped_reward(self, params, batch, hyper) -> Tensor:
         return batch["rew"]
@@ -213,7 +213,7 @@ class SAC:
         mean, log_std = self.policy(pi_params, batch["obs"])
         action, logp = nets.sample_tanh_gaussian(mean, log_std, noise["pi"])
         # Critic parameters enter as constants: no critic weight gradients are computed.
-        q = self.q_values(params, batch["obs"], self.executed_action(action, batch["ga"])).min(0).values
+        q = self.q_values(params, batch["obs"], self.executed_action(action, batch["guide_action"])).min(0).values
         alpha = params["log_alpha"].exp().detach()
         loss = (alpha * logp - q).mean() + self.actor_extra_loss(mean, log_std, batch, hyper)
         return loss, {"loss_pi": loss, "logp": logp.detach().mean()}

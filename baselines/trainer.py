@@ -41,7 +41,7 @@ from rllg_envs.baselines.config import (
     SCHEDULE_PERIOD, beta_schedule, is_attractive, task_defaults, with_overrides,
 )
 from rllg_envs.baselines.epoch_loop import EpochLoop, atomic_write, clear_run, evaluate_episodes
-from rllg_envs.baselines.replay import FIELDS, ReplayBuffer
+from rllg_envs.baselines.replay import FIELDS, OLD_FIELD_NAMES, ReplayBuffer
 from rllg_envs.baselines.run_config import AGENT_PARAMS, RESUMABLE_CHANGES, TrainConfig
 from rllg_envs.baselines.sac import SACConfig
 from rllg_envs.guide import Guide
@@ -155,7 +155,7 @@ class Trainer(EpochLoop):
                             "kind": "attractive" if is_attractive(self.config.env) else "safety", "epochs": self.epochs,
                             "schedule": asdict(self.schedule) if self.schedule else None})
         self.obs, info = self.env.reset(seed=self.config.seed)
-        self.lam, self.ga = self._guide_of(self.obs, info)
+        self.lam, self.guide_action = self._guide_of(self.obs, info)
         self.episode_return, self.episode_step = 0.0, 0
 
     def run_epoch(self) -> dict:
@@ -171,18 +171,19 @@ class Trainer(EpochLoop):
         t0 = clock()
         for _ in range(c.steps_per_epoch):
             t = clock()
-            action, guided = agent.act_batch(self.obs[None], self.ga[None], np.atleast_1d(self.lam),
+            action, guided = agent.act_batch(self.obs[None], self.guide_action[None], np.atleast_1d(self.lam),
                                              deterministic=False, episode_step=np.array([self.episode_step]))
             action, guided = action[0], bool(guided[0])
             if self.buffer.total < c.start_steps and not guided:
-                action = agent.warmup_action(self.ga, self.rng)
+                action = agent.warmup_action(self.guide_action, self.rng)
             guided_steps += guided
             t1 = clock()
             next_obs, reward, terminated, truncated, info = self.env.step(self.env_action(action))
             t2 = clock()
-            next_lam, next_ga = self._guide_of(next_obs, info)
+            next_lam, next_guide_action = self._guide_of(next_obs, info)
             t3 = clock()
-            self.buffer.add(self.obs, action, reward, next_obs, float(terminated), self.lam, self.ga, next_lam, next_ga)
+            self.buffer.add(self.obs, action, reward, next_obs, float(terminated), self.lam, self.guide_action, next_lam,
+                            next_guide_action)
             self.train_violations += int(info.get("cost", 0.0) > 0)
             self.episode_return += reward
             self.episode_step += 1
@@ -190,8 +191,8 @@ class Trainer(EpochLoop):
                 finished.append(self.episode_return)
                 self.episode_return, self.episode_step = 0.0, 0
                 next_obs, reset_info = self.env.reset()
-                next_lam, next_ga = self._guide_of(next_obs, reset_info)
-            self.obs, self.lam, self.ga = next_obs, next_lam, next_ga
+                next_lam, next_guide_action = self._guide_of(next_obs, reset_info)
+            self.obs, self.lam, self.guide_action = next_obs, next_lam, next_guide_action
             t4 = clock()
             timings["act"] += t1 - t
             timings["env"] += t2 - t1
@@ -249,8 +250,8 @@ class Trainer(EpochLoop):
         """``eval_episodes`` deterministic episodes in lockstep, seeded by run and epoch."""
         guide_of = self._guide_of if self.agent.uses_guide else self._no_guide
 
-        def act(obs, ga, lam, steps):
-            actions, guided = self.agent.act_batch(obs, ga, lam, deterministic=True, episode_step=steps)
+        def act(obs, guide_action, lam, steps):
+            actions, guided = self.agent.act_batch(obs, guide_action, lam, deterministic=True, episode_step=steps)
             return self.env_action(actions), guided
 
         return evaluate_episodes(self.eval_envs, act, guide_of, self.config.seed, self.epoch)
@@ -280,7 +281,7 @@ class Trainer(EpochLoop):
             "buffer_total": self.buffer.total,
             "train_violations": self.train_violations,
             "env": self._pickled_env(),
-            "obs": self.obs, "lam": self.lam, "ga": self.ga,
+            "obs": self.obs, "lam": self.lam, "guide_action": self.guide_action,
             "episode_return": self.episode_return,
             "episode_step": self.episode_step,
         }
@@ -312,12 +313,13 @@ class Trainer(EpochLoop):
         self.train_violations = state["train_violations"]
         if state["env"] is None:  # the env did not pickle: a new episode, seeded by run and epoch
             self.obs, info = self.env.reset(seed=1_000_003 * (self.config.seed + 1) + self.epoch)
-            self.lam, self.ga = self._guide_of(self.obs, info)
+            self.lam, self.guide_action = self._guide_of(self.obs, info)
             self.episode_return, self.episode_step = 0.0, 0
         else:
             self.env.close()
             self.env = pickle.loads(state["env"])
-            self.obs, self.lam, self.ga = state["obs"], state["lam"], state["ga"]
+            self.obs, self.lam = state["obs"], state["lam"]
+            self.guide_action = state["guide_action"] if "guide_action" in state else state["ga"]  # older checkpoints
             self.episode_return = state["episode_return"]
             self.episode_step = state.get("episode_step", 0)
         chunks, have = [], 0
@@ -325,7 +327,7 @@ class Trainer(EpochLoop):
             if have >= min(state["buffer_total"], self.buffer.capacity):
                 break
             with np.load(self.out / "buffer" / f"chunk_{epoch:06d}.npz") as z:
-                chunks.insert(0, {k: z[k] for k in FIELDS})
+                chunks.insert(0, {k: z[k if k in z.files else OLD_FIELD_NAMES[k]] for k in FIELDS})
             have += len(chunks[0]["rew"])
         self.buffer.restore(chunks, state["buffer_total"])
         self.drop_rows_after_checkpoint()

@@ -29,7 +29,8 @@ from rllg_envs.guide import Guide
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 MANIFEST = WEIGHTS_DIR / "manifest.json"
 
-_ACTIVATIONS = {"relu": lambda x: np.maximum(x, 0.0), "tanh": np.tanh}
+#: The numpy activations of the MLPs (the agents' numpy acting path uses these too).
+ACTIVATIONS = {"relu": lambda x: np.maximum(x, 0.0), "tanh": np.tanh}
 
 
 class GuideWeightsError(RuntimeError):
@@ -92,8 +93,8 @@ class MLPPolicyGuide(Guide):
     """
 
     def __init__(self, layers, confidence_fn, activation: str = "relu", action_scale=None, name: str = "mlp_guide"):
-        if activation not in _ACTIVATIONS:
-            raise ValueError(f"{name}: unknown activation {activation!r}; use one of {sorted(_ACTIVATIONS)}")
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"{name}: unknown activation {activation!r}; use one of {sorted(ACTIVATIONS)}")
         obs_dim, out_dim = layers[0][0].shape[0], layers[-1][0].shape[1]
         if out_dim % 2:
             raise ValueError(f"{name}: the last layer must output [mean, log_std], got {out_dim} values")
@@ -108,7 +109,7 @@ class MLPPolicyGuide(Guide):
 
     def mean(self, obs: np.ndarray) -> np.ndarray:
         """The actor's pre-tanh mean of a checked batch (before scaling)."""
-        act = _ACTIVATIONS[self.activation]
+        act = ACTIVATIONS[self.activation]
         x = obs
         for i, (w, b) in enumerate(self.layers):
             # Not ``x @ w``: BLAS sums in another order for one row (gemv) than for many

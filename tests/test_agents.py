@@ -35,9 +35,9 @@ def _batch(next_lam=0.0, lam=1.0, seed=0):
         "next_obs": torch.randn(B, OBS, generator=g),
         "done": torch.zeros(B),
         "lam": torch.full((B,), lam),
-        "ga": torch.tensor([[1.0, -1.0]]).expand(B, ACT).clone(),
+        "guide_action": torch.tensor([[1.0, -1.0]]).expand(B, ACT).clone(),
         "next_lam": torch.full((B,), next_lam),
-        "next_ga": torch.tensor([[-1.0, 0.5]]).expand(B, ACT).clone(),
+        "next_guide_action": torch.tensor([[-1.0, 0.5]]).expand(B, ACT).clone(),
     }
 
 
@@ -59,7 +59,7 @@ def test_sag_critic_target_uses_the_guide_where_trusted():
     agent = _agent("sag")
     trusted, hyper = _batch(next_lam=1.0), agent.hyper()
     action, entropy = agent.next_action(agent.params, trusted, _noise(agent), hyper)
-    torch.testing.assert_close(action, trusted["next_ga"])
+    torch.testing.assert_close(action, trusted["next_guide_action"])
     assert torch.all(entropy == 0)
     untrusted = _batch(next_lam=0.0)
     action, entropy = agent.next_action(agent.params, untrusted, _noise(agent), hyper)
@@ -98,7 +98,7 @@ def test_pig_actor_term_is_lambda_weighted_guide_log_likelihood():
     mean, log_std = agent.policy(agent.params, batch["obs"])
     term = agent.actor_extra_loss(mean, log_std, batch, agent.hyper())
     # Independent check with torch.distributions on the clamped guide action.
-    a = batch["ga"].clamp(-1 + nets.BOUND_EPS, 1 - nets.BOUND_EPS)
+    a = batch["guide_action"].clamp(-1 + nets.BOUND_EPS, 1 - nets.BOUND_EPS)
     u = torch.atanh(a)
     logp = (torch.distributions.Normal(mean, log_std.exp()).log_prob(u) - torch.log(1 - a**2)).sum(-1)
     expected = -2.0 * (batch["lam"] * logp).mean()
@@ -111,7 +111,7 @@ def test_rg_reward_shaping():
     batch["lam"][:3] = 0.0
     shaped = agent.shaped_reward(agent.params, batch, agent.hyper())
     mean, log_std = agent.policy(agent.params, batch["obs"])
-    metric = nets.log_prob_of_action(mean, log_std, batch["ga"])
+    metric = nets.log_prob_of_action(mean, log_std, batch["guide_action"])
     torch.testing.assert_close(shaped, batch["rew"] + 0.5 * batch["lam"] * metric)
     torch.testing.assert_close(shaped[:3], batch["rew"][:3])
 
@@ -120,16 +120,16 @@ def test_pag_perturbation_is_bounded_by_phi():
     agent = _agent("pag", beta=1.0)
     batch = _batch()
     noise = torch.randn(B, ACT) * 10  # extreme draws
-    xi, logp = agent.perturbation(agent.params, batch["obs"], batch["ga"], noise)
+    xi, logp = agent.perturbation(agent.params, batch["obs"], batch["guide_action"], noise)
     assert torch.all(xi.abs() <= agent.phi + 1e-6) and torch.isfinite(logp).all()
     obs = np.random.default_rng(0).normal(size=(50, OBS)).astype(np.float32)
-    ga = np.random.default_rng(1).uniform(-1, 1, (50, ACT)).astype(np.float32)
+    guide_action = np.random.default_rng(1).uniform(-1, 1, (50, ACT)).astype(np.float32)
     for beta in (0.3, 1.0):
         agent.schedule = Schedule("constant", beta)
         agent.set_epoch(0)
-        actions, guided = agent.act_batch(obs, ga, np.ones(50, np.float32), deterministic=False)
+        actions, guided = agent.act_batch(obs, guide_action, np.ones(50, np.float32), deterministic=False)
         assert guided.all()
-        assert np.all(np.abs(actions - ga) <= beta * agent.phi + 1e-6)
+        assert np.all(np.abs(actions - guide_action) <= beta * agent.phi + 1e-6)
         assert np.all(np.abs(actions) <= 1.0)
 
 
@@ -142,8 +142,8 @@ def test_pag_xi_loss_perturbs_the_guide_action_once():
     moved = dict(batch, act=-batch["act"])
     loss_moved, _ = agent.xi_loss(xi_params, agent.params, moved, noise)
     torch.testing.assert_close(loss, loss_moved)
-    xi, logp = agent.perturbation(xi_params, batch["obs"], batch["ga"], noise["xi"])
-    q = agent.q_values(agent.params, batch["obs"], (batch["ga"] + xi).clamp(-1, 1)).min(0).values
+    xi, logp = agent.perturbation(xi_params, batch["obs"], batch["guide_action"], noise["xi"])
+    q = agent.q_values(agent.params, batch["obs"], (batch["guide_action"] + xi).clamp(-1, 1)).min(0).values
     torch.testing.assert_close(loss, (agent.params["xlog_alpha"].exp() * logp - q).mean())
 
 
@@ -151,21 +151,21 @@ def test_pag_critic_target_uses_the_perturbed_guide():
     agent = _agent("pag", beta=0.5)
     batch, noise = _batch(next_lam=1.0), _noise(agent)
     action, entropy = agent.next_action(agent.params, batch, noise, agent.hyper())
-    xi, _ = agent.perturbation(agent.params, batch["next_obs"], batch["next_ga"], noise["xi_next"])
-    torch.testing.assert_close(action, (batch["next_ga"] + 0.5 * xi).clamp(-1, 1))
+    xi, _ = agent.perturbation(agent.params, batch["next_obs"], batch["next_guide_action"], noise["xi_next"])
+    torch.testing.assert_close(action, (batch["next_guide_action"] + 0.5 * xi).clamp(-1, 1))
     assert torch.all(entropy == 0)
 
 
 def test_switching_agents_act_with_the_guide_where_trusted():
     obs = np.zeros((4, OBS), np.float32)
-    ga = np.array([[1, -1], [1, -1], [0.5, 0.5], [0.5, 0.5]], np.float32)
+    guide_action = np.array([[1, -1], [1, -1], [0.5, 0.5], [0.5, 0.5]], np.float32)
     lam = np.array([1, 0, 1, 0], np.float32)
     for name in ("sag", "naive-sag"):
-        actions, guided = _agent(name).act_batch(obs, ga, lam, deterministic=True)
+        actions, guided = _agent(name).act_batch(obs, guide_action, lam, deterministic=True)
         np.testing.assert_array_equal(guided, [True, False, True, False])
-        np.testing.assert_array_equal(actions[guided], ga[guided])
+        np.testing.assert_array_equal(actions[guided], guide_action[guided])
     for name in ("sac", "pig", "rg"):
-        actions, guided = _agent(name).act_batch(obs, ga, lam, deterministic=True)
+        actions, guided = _agent(name).act_batch(obs, guide_action, lam, deterministic=True)
         assert not guided.any()
 
 
@@ -300,14 +300,14 @@ def _lit_agent(name, **extra):
 def test_jsrl_hands_over_to_the_policy_at_step_h():
     agent = _lit_agent("jsrl", jsrl_stages=4)
     obs = np.zeros((4, OBS), np.float32)
-    ga = np.full((4, ACT), 0.25, np.float32)
+    guide_action = np.full((4, ACT), 0.25, np.float32)
     lam = np.zeros(4, np.float32)  # JSRL ignores λ
     assert agent.h == 100
     agent.stage = 1  # h = 100 · (1 − 1/4)
-    actions, guided = agent.act_batch(obs, ga, lam, deterministic=True, episode_step=np.array([0, 74, 75, 90]))
+    actions, guided = agent.act_batch(obs, guide_action, lam, deterministic=True, episode_step=np.array([0, 74, 75, 90]))
     assert agent.h == 75 and guided.tolist() == [True, True, False, False]
-    np.testing.assert_array_equal(actions[:2], ga[:2])
-    policy = agent.act_batch(obs, ga, lam, deterministic=True, episode_step=np.array([99, 99, 99, 99]))[0]
+    np.testing.assert_array_equal(actions[:2], guide_action[:2])
+    policy = agent.act_batch(obs, guide_action, lam, deterministic=True, episode_step=np.array([99, 99, 99, 99]))[0]
     np.testing.assert_array_equal(actions[2:], policy[2:])
     assert not np.allclose(policy, 0.25)
 
@@ -328,30 +328,30 @@ def test_jsrl_curriculum_steps_down_when_the_return_reaches_the_best():
 
 def test_jsrl_random_switch_draws_one_hand_over_step_per_episode():
     agent = _lit_agent("jsrl", jsrl_random=True, jsrl_stages=2)  # h = 100
-    obs, ga, lam = np.zeros((1, OBS), np.float32), np.ones((1, ACT), np.float32), np.zeros(1, np.float32)
+    obs, guide_action, lam = np.zeros((1, OBS), np.float32), np.ones((1, ACT), np.float32), np.zeros(1, np.float32)
     switches = set()
     for _ in range(20):  # 20 episodes of 100 steps
-        guided = [bool(agent.act_batch(obs, ga, lam, False, np.array([t]))[1][0]) for t in range(100)]
+        guided = [bool(agent.act_batch(obs, guide_action, lam, False, np.array([t]))[1][0]) for t in range(100)]
         k = guided.index(False) if False in guided else 100
         assert all(guided[:k]) and not any(guided[k:])  # one hand-over per episode
         switches.add(k)
     assert len(switches) > 5 and max(switches) <= 100
     # Evaluation hands over at h exactly.
-    assert agent.act_batch(obs, ga, lam, True, np.array([99]))[1][0] and not agent.act_batch(obs, ga, lam, True, np.array([100]))[1][0]
+    assert agent.act_batch(obs, guide_action, lam, True, np.array([99]))[1][0] and not agent.act_batch(obs, guide_action, lam, True, np.array([100]))[1][0]
 
 
 def test_residual_executes_the_clipped_sum_and_starts_near_the_guide():
     agent = _lit_agent("residual", residual_scale=0.5)
     obs = np.random.default_rng(0).normal(size=(64, OBS)).astype(np.float32)
-    ga = np.tile(np.array([[1.0, -0.2]], np.float32), (64, 1))
-    actions, guided = agent.act_batch(obs, ga, np.ones(64, np.float32), deterministic=False)
+    guide_action = np.tile(np.array([[1.0, -0.2]], np.float32), (64, 1))
+    actions, guided = agent.act_batch(obs, guide_action, np.ones(64, np.float32), deterministic=False)
     assert not guided.any()  # never the pure guide
     assert np.abs(actions).max() <= 1.0
-    assert np.all(actions[:, 0] <= 1.0) and np.abs(actions - ga).max() < 0.2  # r starts near 0
+    assert np.all(actions[:, 0] <= 1.0) and np.abs(actions - guide_action).max() < 0.2  # r starts near 0
     # Clipping: a residual of +1 on a guide at +1 stays at the bound.
     np.testing.assert_allclose(agent.executed_action(torch.ones(2, ACT), torch.tensor([[1.0, -0.2]] * 2)),
                                torch.tensor([[1.0, 0.3]] * 2))
-    warm = agent.warmup_action(ga[0], np.random.default_rng(1))
+    warm = agent.warmup_action(guide_action[0], np.random.default_rng(1))
     assert np.abs(warm).max() <= 1.0 and abs(warm[1] + 0.2) <= 0.5
 
 
@@ -362,11 +362,11 @@ def test_residual_critic_learns_on_the_executed_action():
     next_act, _ = agent.next_action(agent.params, batch, noise, {})
     mean, log_std = agent.policy(agent.params, batch["next_obs"])
     sample, _ = nets.sample_tanh_gaussian(mean, log_std, noise["pi_next"])
-    torch.testing.assert_close(next_act, (batch["next_ga"] + 0.5 * sample).clamp(-1, 1))
+    torch.testing.assert_close(next_act, (batch["next_guide_action"] + 0.5 * sample).clamp(-1, 1))
     # The actor's Q is taken at the executed action, not at the residual.
     loss, _ = agent.actor_loss({k: v for k, v in agent.params.items() if k.startswith("pi")}, agent.params, batch,
                                noise, {})
     mean, log_std = agent.policy(agent.params, batch["obs"])
     sample, logp = nets.sample_tanh_gaussian(mean, log_std, noise["pi"])
-    q = agent.q_values(agent.params, batch["obs"], (batch["ga"] + 0.5 * sample).clamp(-1, 1)).min(0).values
+    q = agent.q_values(agent.params, batch["obs"], (batch["guide_action"] + 0.5 * sample).clamp(-1, 1)).min(0).values
     torch.testing.assert_close(loss, (agent.alpha * logp - q).mean())

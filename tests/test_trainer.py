@@ -11,6 +11,7 @@ pytest.importorskip("torch")
 
 import toy_tasks  # noqa: E402,F401  (registers Toy/MatchTarget-v0)
 from rllg_envs.baselines.cli import main as cli_main  # noqa: E402
+from rllg_envs.baselines.replay import OLD_FIELD_NAMES  # noqa: E402
 from rllg_envs.baselines.trainer import TrainConfig, Trainer, train  # noqa: E402
 
 TIMING = {"train_steps_per_s", "epoch_seconds"}
@@ -57,6 +58,24 @@ def test_resume_equals_uninterrupted(tmp_path):
         assert {k: v for k, v in a.items() if k not in TIMING} == {k: v for k, v in b.items() if k not in TIMING}
     # The replay buffer (900) wrapped: old chunks beyond the capacity were pruned.
     assert len(list((tmp_path / "cut" / "buffer").glob("*.npz"))) <= 4
+
+
+def test_resume_reads_checkpoints_with_the_old_field_names(tmp_path):
+    """Runs checkpointed before "ga" was spelled "guide_action" still resume, to the same results."""
+    import torch
+
+    train(_resume_config(tmp_path / "full", 3))
+    train(_resume_config(tmp_path / "cut", 2))
+    for chunk in (tmp_path / "cut" / "buffer").glob("*.npz"):
+        with np.load(chunk) as z:
+            arrays = {OLD_FIELD_NAMES.get(k, k): z[k] for k in z.files}
+        np.savez(chunk, **arrays)
+    state = torch.load(tmp_path / "cut" / "checkpoint.pt", weights_only=False)
+    state["ga"] = state.pop("guide_action")
+    torch.save(state, tmp_path / "cut" / "checkpoint.pt")
+    train(_resume_config(tmp_path / "cut", 3), resume=True)
+    strip = [{k: v for k, v in r.items() if k not in TIMING} for r in _rows(tmp_path / "full")]
+    assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in _rows(tmp_path / "cut")]
 
 
 @pytest.mark.parametrize("mode", ["epoch", "interleaved"])
@@ -181,7 +200,7 @@ def test_the_envs_degraded_guide_reaches_the_agent(tmp_path):
     trainer = Trainer(config)
     trainer.run_epoch()
     # −sign(x) at half force, wherever it is stored (the cart is never exactly at 0).
-    assert np.all(np.abs(trainer.buffer.data["ga"][:50]) == 0.5)
+    assert np.all(np.abs(trainer.buffer.data["guide_action"][:50]) == 0.5)
     trainer.close()
 
 
