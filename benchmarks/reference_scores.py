@@ -2,6 +2,7 @@
 
     python benchmarks/reference_scores.py rollouts          # random + switched, every task
     python benchmarks/reference_scores.py sac TASK_ID [EPOCHS]  # train SAC (default budget below), score it
+    python benchmarks/reference_scores.py sac-from-run TASK_ID RUN_DIR  # score a finished SAC run's policy
     python benchmarks/reference_scores.py decide            # keep or leave out each SAC cell
     python benchmarks/reference_scores.py table             # the markdown table of docs/guides.md
 
@@ -84,9 +85,9 @@ def rollouts() -> None:
 
 
 def sac(task: str, epochs: int = SAC_EPOCHS, compile: bool = True) -> None:
-    from rllg_envs.baselines.trainer import TrainConfig, Trainer
+    """Train the reference SAC for ``epochs`` and score its deterministic policy."""
     from rllg_envs.baselines.recipes import actor_arrays
-    from rllg_envs.guides.trained import MLPPolicyGuide
+    from rllg_envs.baselines.trainer import TrainConfig, Trainer
 
     with tempfile.TemporaryDirectory() as tmp:
         config = TrainConfig(agent="sac", env=task, seed=0, epochs=epochs, eval_episodes=2,
@@ -102,6 +103,34 @@ def sac(task: str, epochs: int = SAC_EPOCHS, compile: bool = True) -> None:
             train_seconds = time.perf_counter() - t0
         finally:
             trainer.close()
+    _record_sac(task, arrays, {"budget": f"SAC after {epochs}k env steps, seed 0", "train_seconds": round(train_seconds, 1)})
+
+
+def sac_from_run(task: str, run_dir: str) -> None:
+    """Score the SAC policy of a finished ``rllg train`` / ``rllg bench`` run (its last
+    checkpoint), e.g. one of ``results/reference-100``: no training here."""
+    import torch
+
+    run = Path(run_dir)
+    config = json.loads((run / "config.json").read_text())
+    if config["train"]["agent"] != "sac" or config["train"]["env"] != task:
+        sys.exit(f"{run}: a run of {config['train']['agent']} on {config['train']['env']}, not of sac on {task}")
+    state = torch.load(run / "checkpoint.pt", weights_only=False)
+    params = state["agent"]["params"]
+    depth = sum(1 for k in params if k.startswith("piw"))
+    arrays = {f"{kind}{i}": params[f"pi{kind}{i}"].detach().numpy().astype(np.float32)
+              for i in range(depth) for kind in ("w", "b")}
+    epochs, steps = state["epoch"], state["buffer_total"]
+    versions = config.get("versions", {})
+    _record_sac(task, arrays, {"budget": f"SAC after {steps} env steps ({epochs} epochs), seed "
+                                         f"{config['train']['seed']}: the last checkpoint of {run_dir}",
+                               "run": str(run_dir), "torch": versions.get("torch")})
+
+
+def _record_sac(task: str, arrays: dict, about: dict) -> None:
+    """Score an exported SAC actor on the reference episodes; store it as ``sac_measured``."""
+    from rllg_envs.guides.trained import MLPPolicyGuide
+
     n = len(arrays) // 2
     policy = MLPPolicyGuide([(arrays[f"w{i}"], arrays[f"b{i}"]) for i in range(n)], lambda o: np.zeros(len(o)))
     env = gym.make(task, guide=None)
@@ -111,8 +140,7 @@ def sac(task: str, epochs: int = SAC_EPOCHS, compile: bool = True) -> None:
     returns, violations = [e.ret for e in episodes], sum(e.violations for e in episodes)
     data = _load()
     row = data["tasks"].setdefault(task, {})
-    measured = _entry(returns, {"violations": violations, "budget": f"SAC after {epochs}k env steps, seed 0",
-                                "train_seconds": round(train_seconds, 1)})
+    measured = _entry(returns, {"violations": violations, **about})
     row["sac_measured"] = measured
     print(f"{task} sac: {measured}", flush=True)
     _save(data)
@@ -176,6 +204,8 @@ def main(argv: list[str]) -> None:
         rollouts()
     elif argv[:1] == ["sac"] and len(argv) in (2, 3):
         sac(argv[1], *(int(a) for a in argv[2:]), compile=compile)
+    elif argv[:1] == ["sac-from-run"] and len(argv) == 3:
+        sac_from_run(argv[1], argv[2])
     elif argv[:1] == ["decide"]:
         decide()
     elif argv[:1] == ["table"]:

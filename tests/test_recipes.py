@@ -51,3 +51,32 @@ def test_reference_score_script_at_a_tiny_budget(tmp_path):
     assert row["sac_measured"]["budget"] == "SAC after 1k env steps, seed 0"
     assert row["sac_measured"]["episodes"] == 2
     assert sha256_of(REFERENCE_SCORES) == shipped
+
+
+def test_reference_score_script_scores_a_finished_run(tmp_path):
+    """sac-from-run scores the last checkpoint's policy of an rllg train run, without training."""
+    import gymnasium as gym
+    import numpy as np
+
+    from rllg_envs.baselines.trainer import TrainConfig, Trainer
+    from rllg_envs.episodes import run_episodes
+
+    task, run = "RLLG/SafeCartpole-v0", tmp_path / "run"
+    trainer = Trainer(TrainConfig(agent="sac", env=task, epochs=1, steps_per_epoch=200, start_steps=100,
+                                  eval_episodes=1, out=str(run), compile=False, progress=False))
+    trainer.run()
+    env = gym.make(task, guide=None)
+    zeros = np.zeros((1, 1), np.float32)
+    expected = run_episodes([env], lambda obs, infos, steps: trainer.agent.act_batch(
+        obs, zeros, zeros[:, 0], deterministic=True)[0], [0])[0].ret  # the script's first episode seed
+    trainer.close()
+    scores = tmp_path / "scores.json"
+    scores.write_text(REFERENCE_SCORES.read_text())
+    script = runpy.run_path(str(ROOT / "benchmarks" / "reference_scores.py"))
+    script["sac"].__globals__["EPISODES"] = 1
+    script["main"](["--scores", str(scores), "sac-from-run", task, str(run)])
+    measured = json.loads(scores.read_text())["tasks"][task]["sac_measured"]
+    assert measured["run"] == str(run) and measured["budget"].startswith("SAC after 200 env steps (1 epochs)")
+    assert measured["episodes"] == 1 and measured["mean"] == pytest.approx(expected, rel=1e-3, abs=1e-2)
+    with pytest.raises(SystemExit, match="a run of sac on RLLG/SafeCartpole-v0, not of sac on RLLG/PointMass-v0"):
+        script["main"](["--scores", str(scores), "sac-from-run", "RLLG/PointMass-v0", str(run)])
