@@ -47,6 +47,7 @@ import rllg_envs
 from rllg_envs.baselines import report
 from rllg_envs.baselines.agents import AGENTS, SCHEDULED
 from rllg_envs.baselines.config import has_delta_schedule, task_defaults
+from rllg_envs.baselines.epoch_loop import atomic_write
 from rllg_envs.baselines.run_config import AGENT_PARAMS, check_protocol_fields, protocol_default
 
 #: Grid keys that only reference agents understand.
@@ -370,9 +371,7 @@ def write_summary(spec: RunSpec, run_dir: Path) -> dict:
         "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "versions": package_versions(),
     }
-    tmp = run_dir / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2))
-    os.replace(tmp, run_dir / "summary.json")
+    atomic_write(run_dir / "summary.json", lambda f: f.write(json.dumps(summary, indent=2).encode()))
     return summary
 
 
