@@ -134,21 +134,6 @@ def parse_grid(items: list[str] | None) -> dict[str, list]:
     return grid
 
 
-def parse_seeds(text: str) -> list[int]:
-    """``"0-4"`` (inclusive) or ``"0,3,7"`` or a mix ``"0-2,9"``."""
-    seeds: list[int] = []
-    for part in str(text).split(","):
-        part = part.strip()
-        lo, sep, hi = part.partition("-")
-        try:
-            seeds += list(range(int(lo), int(hi) + 1)) if sep else [int(part)]
-        except ValueError:
-            raise ValueError(f"seeds look like 0-4 or 0,1,2; got {text!r}") from None
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct and at least one, got {text!r}")
-    return seeds
-
-
 def resolve_tasks(tasks: list[str]) -> list[str]:
     out: list[str] = []
     for t in tasks:

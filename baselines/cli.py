@@ -14,6 +14,7 @@ import warnings
 import rllg_envs
 from rllg_envs import UnknownGuideError, UnknownTaskError
 from rllg_envs.baselines import run_config
+from rllg_envs.baselines.names import parse_seeds
 from rllg_envs.baselines.run_config import AGENT_NAMES, PROTOCOL_OPTIONS
 
 #: Errors that are the user's input, reported as one line rather than a traceback.
@@ -33,11 +34,18 @@ def _rollouts(args) -> int:
     return 0
 
 
+def _need_torch(command: str) -> None:
+    """A core install (no torch) gets the install line; any other import error is a real one."""
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        sys.exit(f"rllg {command} needs the agents extra (torch): pip install 'rllg-envs[agents]'")
+
+
 def _train(args) -> int:
-    try:
-        from rllg_envs.baselines.trainer import TrainConfig, train
-    except ImportError as err:
-        sys.exit(f"rllg train needs the agents extra (torch): pip install 'rllg-envs[agents]' ({err})")
+    _need_torch("train")
+    from rllg_envs.baselines.trainer import TrainConfig, train
+
     config = TrainConfig(**run_config.from_args(args, run_config.flag_names()))
     if args.out is None:
         config.out = f"runs/{config.env.rpartition(':')[2].replace('/', '_')}/{config.agent}/seed{config.seed}"
@@ -81,23 +89,22 @@ def _resume_command(argv: list[str], out: str) -> str:
 
 
 def _bench(args) -> int:
-    try:
-        from rllg_envs.baselines import bench
-    except ImportError as err:
-        sys.exit(f"rllg bench needs the agents extra (torch): pip install 'rllg-envs[agents]' ({err})")
+    _need_torch("bench")
+    from rllg_envs.baselines import bench
+
     protocol = bench.Protocol(**run_config.from_args(args, PROTOCOL_OPTIONS))
     if args.preset:
         from rllg_envs.baselines import presets
 
         if args.grid:
             raise ValueError("--preset paper runs the authors' grids; --grid does not combine with it")
-        specs = presets.paper_specs(protocol, bench.parse_seeds(args.seeds), args.agent or presets.PAPER_AGENTS,
+        specs = presets.paper_specs(protocol, parse_seeds(args.seeds), args.agent or presets.PAPER_AGENTS,
                                     bench.resolve_tasks(args.task) if args.task else presets.PAPER_TASKS)
     else:
         if not args.agent or not args.task:
             raise ValueError("give --agent and --task (repeatable), or --preset paper")
         tasks = bench.resolve_tasks(args.task)
-        specs = bench.expand(args.agent, tasks, bench.parse_seeds(args.seeds), bench.parse_grid(args.grid), protocol)
+        specs = bench.expand(args.agent, tasks, parse_seeds(args.seeds), bench.parse_grid(args.grid), protocol)
     bench.check_guides(specs)
     bench.validate(specs)  # every run's settings, before any folder is made
     if args.dry_run:
@@ -124,7 +131,7 @@ def _report(args) -> int:
     from rllg_envs.baselines import report
 
     result = report.write_report(args.dir, out=args.out, smoothing=args.smoothing, bootstrap_reps=args.bootstrap_reps,
-                                 plots=not args.no_plots)
+                                 plots=not args.no_plots, seeds=parse_seeds(args.seeds) if args.seeds else None)
     print(result.summary())
     return 0
 
@@ -178,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--smoothing", type=float, default=0.9, help="exponential smoothing weight of the plots (default 0.9)")
     p.add_argument("--bootstrap-reps", type=int, default=2000, help="rliable stratified bootstrap repetitions")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--seeds", help="only the runs of these seeds, e.g. 0-1 or 3,4 (default: every complete run)")
     p.set_defaults(func=_report)
     return parser
 

@@ -41,12 +41,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rllg_envs.baselines import metrics
-from rllg_envs.registration import TASKS, lookup
+from rllg_envs.baselines import claims, metrics
+from rllg_envs.baselines.names import agent_key, agent_name, task_key, task_name
+from rllg_envs.registration import lookup
 
-#: Display names and order of the reference agents (the paper's table first).
-AGENT_LABELS = {"sac": "SAC", "sag": "SAG", "pig": "PIG", "pag": "PAG", "naive-sag": "naive SAG", "rg": "RG",
-                "jsrl": "JSRL", "residual": "residual"}
 #: The paper's Table (normalised AUC, mean ± std over 5 seeds, 1000–2000 epochs).
 PAPER_AUC = {
     "RLLG/BallInCup-v0": {"sac": (0.73, 0.06), "sag": (0.74, 0.08), "pig": (0.90, 0.01), "pag": (0.95, 0.01)},
@@ -130,27 +128,6 @@ class Report:
         if auc_md.exists():
             lines.append(auc_md.read_text())
         return "\n".join(lines)
-
-
-def agent_name(agent: str) -> str:
-    return AGENT_LABELS.get(agent, agent)
-
-
-def agent_key(agent: str):
-    order = list(AGENT_LABELS)
-    return (order.index(agent), "") if agent in order else (len(order), agent)
-
-
-def task_key(task: str):
-    """Tables list the tasks in the declarations' order (the paper's), then other envs by id."""
-    order = list(TASKS)
-    return (order.index(task), "") if task in order else (len(order), task)
-
-
-def task_name(task: str) -> str:
-    """A task's short name from its declaration (the paper's); other envs keep their id."""
-    spec = lookup(task)
-    return spec.name if spec is not None else task
 
 
 def _params_text(params: dict) -> str:
@@ -368,13 +345,21 @@ def _eval_episodes(c: Config) -> int:
     return c.runs[0].eval_episodes
 
 
-def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tuple[str, list[Path]]:
+#: The paper's comparisons, reported as probabilities of improvement: (agent, than).
+IMPROVEMENT_PAIRS = (("pag", "sag"), ("pag", "sac"))
+
+
+def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tuple[str, list[Path], dict]:
+    """IQM and mean with intervals per task and over all tasks, the probabilities of
+    improvement of :data:`IMPROVEMENT_PAIRS`, and performance profiles; also returns the
+    all-task IQM intervals and the probabilities, ``{"iqm": {agent: (point, low, high)},
+    "improvement": {(a, b): (point, low, high, tasks)}}``, for the claims."""
     try:
         from rliable import library as rly
         from rliable import metrics as rmetrics
     except Exception as err:  # ImportError, or a broken install (arch/pandas versions)
         notes.append(f"rliable not available ({type(err).__name__}: {err}); no IQM table (pip install 'rllg-envs[rliable]')")
-        return "", []
+        return "", [], {}
 
     def aggregates(x):
         return np.array([rmetrics.aggregate_iqm(x), rmetrics.aggregate_mean(x)])
@@ -382,7 +367,7 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
     tasks = sorted({t for t, _ in best if not best[(t, _)].unscored}, key=task_key)
     if not tasks:
         notes.append("no task has a normalised AUC: no rliable table")
-        return "", []
+        return "", [], {}
     agents = sorted({a for _, a in best}, key=agent_key)
     scopes = [(task_name(t), [t]) for t in tasks]
     common = [t for t in tasks if all((t, a) in best for a in agents)]
@@ -390,7 +375,7 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
         scopes.append((f"all {len(tasks)} tasks", tasks))  # the agents that have every task
         if common and common != tasks:
             scopes.append((f"tasks every agent has ({', '.join(task_name(t) for t in common)})", common))
-    rows, csv_rows = [], []
+    rows, csv_rows, overall = [], [], {}
     for scope, ts in scopes:
         scores = {}
         for a in agents:
@@ -404,16 +389,85 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
                                                    random_state=np.random.RandomState(0))
         for a in scores:
             (iqm, mean), lo, hi = point[a], ci[a][0], ci[a][1]
+            if ts == tasks and len(tasks) > 1:
+                overall[a] = (float(iqm), float(lo[0]), float(hi[0]))
             rows.append([scope, agent_name(a), f"{iqm:.2f} [{lo[0]:.2f}, {hi[0]:.2f}]",
                          f"{mean:.2f} [{lo[1]:.2f}, {hi[1]:.2f}]", str(scores[a].shape[0])])
             csv_rows.append([scope, a, scores[a].shape[0], len(ts), iqm, lo[0], hi[0], mean, lo[1], hi[1]])
     md = (f"rliable aggregates of the normalised AUC: IQM and mean with 95 % stratified-bootstrap confidence "
           f"intervals ({reps} repetitions), each agent's best configuration.\n\n")
     md += _markdown(["scope", "agent", "IQM [95 % CI]", "mean [95 % CI]", "runs per task"], rows)
+    files = [out / "rliable.md", out / "rliable.csv"]
+    improvement, poi_md = _improvement(out, best, tasks, reps, rly, rmetrics, files)
+    md += poi_md + _performance_profiles(out, best, tasks, agents, reps, rly, files, notes)
     (out / "rliable.md").write_text(md)
     _write_csv(out / "rliable.csv", ["scope", "agent", "runs_per_task", "tasks", "iqm", "iqm_low", "iqm_high", "mean",
                                      "mean_low", "mean_high"], csv_rows)
-    return md, [out / "rliable.md", out / "rliable.csv"]
+    return md, files, {"iqm": overall, "improvement": improvement}
+
+
+def _improvement(out, best, tasks, reps, rly, rmetrics, files) -> tuple[dict, str]:
+    """P(X > Y) (rliable: the probability that a run of X beats one of Y on a task,
+    averaged over the tasks both have), with 95 % stratified-bootstrap intervals."""
+    result, rows = {}, []
+    for a, b in IMPROVEMENT_PAIRS:
+        ts = [t for t in tasks if (t, a) in best and (t, b) in best]
+        if not ts:
+            continue
+        pair = [np.stack([best[(t, a)].auc for t in ts], axis=1), np.stack([best[(t, b)].auc for t in ts], axis=1)]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            point, ci = rly.get_interval_estimates({"pair": pair}, rmetrics.probability_of_improvement, reps=reps,
+                                                   random_state=np.random.RandomState(0))
+        p, (lo, hi) = float(np.ravel(point["pair"])[0]), (float(np.ravel(ci["pair"])[0]), float(np.ravel(ci["pair"])[1]))
+        result[(a, b)] = (p, lo, hi, ts)
+        rows.append([f"P({agent_name(a)} > {agent_name(b)})", f"{p:.2f} [{lo:.2f}, {hi:.2f}]", str(len(ts))])
+    if not rows:
+        return result, ""
+    _write_csv(out / "improvement.csv", ["pair", "probability", "low", "high", "tasks"],
+               [[f"{a}>{b}", p, lo, hi, len(ts)] for (a, b), (p, lo, hi, ts) in result.items()])
+    files.append(out / "improvement.csv")
+    return result, ("\n\nProbability of improvement (rliable; a run of the first beats one of the second on a task, "
+                    "averaged over the tasks both have; 95 % stratified-bootstrap interval):\n\n"
+                    + _markdown(["comparison", "probability [95 % CI]", "tasks"], rows))
+
+
+def _performance_profiles(out, best, tasks, agents, reps, rly, files, notes) -> str:
+    """Performance profiles of the normalised AUC over the tasks every agent has."""
+    common = [t for t in tasks if all((t, a) in best for a in agents)]
+    if not common:
+        return ""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return ""
+    scores = {}
+    for a in agents:
+        n = min(len(best[(t, a)].auc) for t in common)
+        scores[a] = np.stack([best[(t, a)].auc[:n] for t in common], axis=1)
+    tau = np.linspace(min(0.0, min(float(x.min()) for x in scores.values())), 1.0, 51)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        profiles, cis = rly.create_performance_profile(scores, tau, reps=reps)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for a in agents:
+        (line,) = ax.plot(tau, profiles[a], label=agent_name(a))
+        ax.fill_between(tau, cis[a][0], cis[a][1], color=line.get_color(), alpha=0.2, linewidth=0)
+    ax.set_xlabel("normalised AUC τ")
+    ax.set_ylabel("fraction of runs with score > τ")
+    ax.set_title(f"performance profiles ({len(common)} tasks)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = out / "profiles.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    files.append(path)
+    return (f"\n\nPerformance profiles over {', '.join(task_name(t) for t in common)}: `{path.name}` (the fraction of "
+            "runs whose normalised AUC exceeds τ, 95 % stratified-bootstrap bands).\n")
 
 
 # --------------------------------------------------------------------------- plots
@@ -472,14 +526,24 @@ def _steps_per_epoch(c: Config) -> int:
 
 
 # --------------------------------------------------------------------------- entry point
-def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2000, plots: bool = True) -> Report:
-    """Write every table and plot of the sweep under ``root``; returns what was written."""
+def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2000, plots: bool = True,
+                 seeds=None) -> Report:
+    """Write every table and plot of the sweep under ``root``; returns what was written.
+
+    ``seeds`` (e.g. ``[0, 1]``): only the runs of these seeds (the others are left out and
+    said so), e.g. the seeds every agent has so far, or held-out seeds."""
     root = Path(root)
     if not root.is_dir():
         raise ValueError(f"{root} is not a directory")
     out = Path(out) if out else root / "report"
     notes: list[str] = []
     runs, incomplete = load_runs(root)
+    if seeds is not None:
+        kept = [r for r in runs if r.seed in set(seeds)]
+        if len(kept) < len(runs):
+            notes.append(f"only seeds {', '.join(map(str, sorted(set(seeds))))}: {len(runs) - len(kept)} complete "
+                         "run(s) of other seeds left out")
+        runs = kept
     if not runs:
         raise ValueError(f"no complete run below {root} (a sweep's summary.json or rllg train's config.json)" +
                          (f"; {len(incomplete)} incomplete" if incomplete else ""))
@@ -488,7 +552,9 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     cr, best = score(configs, notes)
     auc_md, files = auc_tables(out, configs, cr, best)
     safety_md, f2 = safety_tables(out, configs, best)
-    rl_md, f3 = rliable_tables(out, configs, best, bootstrap_reps, notes)
+    rl_md, f3, intervals = rliable_tables(out, configs, best, bootstrap_reps, notes)
+    claims_md = claims.claims_section(best, intervals)
+    stability_md = claims.ranking_stability_section(best)
     images = write_plots(out, configs, best, smoothing, notes) if plots else []
     files += f2 + f3 + images
     page = [f"# Benchmark report: {root}\n",
@@ -498,6 +564,7 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
             "## Normalised AUC\n", auc_md, "## Safety\n", safety_md]
     if rl_md:
         page += ["## rliable aggregates\n", rl_md]
+    page += ["## The paper's claims at this budget\n", claims_md, "## When the rankings stop changing\n", stability_md]
     if images:
         page += ["## Learning curves\n"] + [f"![{p.stem}]({p.name})\n" for p in images]
     if notes:

@@ -39,7 +39,7 @@ def register_task(spec: TaskSpec) -> TaskSpec:
     """Add a task (and its variants) to the table and to Gymnasium's registry, so that
     ``gym.make``, :func:`make_guide`, ``rllg train``, ``rllg bench`` and ``rllg report``
     all know it.  Registering the same declaration again does nothing; another task under
-    a taken id is refused."""
+    a taken id is refused.  Returns the registered declaration."""
     if not isinstance(spec, TaskSpec):
         raise TypeError(f"register_task: expected a TaskSpec (rllg_envs.task.declare makes one), got {spec!r}")
     for s in (spec, *(spec.variant(v) for v in spec.variants)):
@@ -48,6 +48,8 @@ def register_task(spec: TaskSpec) -> TaskSpec:
             raise ValueError(f"register_task: {s.id} is already registered, by {known.entry_point}")
         if known is None and s.id in gym.registry:
             raise ValueError(f"register_task: {s.id} is already a Gymnasium id (not an RLLG task)")
+    if spec.id in _TASKS:  # the same declaration again (a module imported twice): the first one stays
+        return _TASKS[spec.id]
     _TASKS[spec.id] = spec
     for v in spec.variants:
         _VARIANTS[v.id] = spec.variant(v)

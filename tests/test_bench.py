@@ -14,6 +14,7 @@ pytest.importorskip("torch")
 import bench_agents  # noqa: E402,F401  (registers BenchToy/CostEvery5-v0)
 from rllg_envs.baselines import bench, metrics, report  # noqa: E402
 from rllg_envs.baselines.cli import main as cli_main  # noqa: E402
+from rllg_envs.baselines.names import parse_seeds  # noqa: E402
 from rllg_envs.baselines.third_party import AgentLoadError, load_agent_class  # noqa: E402
 from rllg_envs.baselines.epoch_loop import CSV_COLUMNS  # noqa: E402
 
@@ -96,9 +97,9 @@ def test_grid_applies_each_key_to_the_agents_it_concerns():
     assert bench.RunSpec.from_json(specs[3].to_json()) == specs[3]
     with pytest.raises(ValueError, match="apply to none"):
         bench.expand(["sac"], [TASK], [0], {"phi": [0.3]})
-    assert bench.parse_seeds("0-2,7") == [0, 1, 2, 7]
+    assert parse_seeds("0-2,7") == [0, 1, 2, 7]
     with pytest.raises(ValueError):
-        bench.parse_seeds("1,1")
+        parse_seeds("1,1")
     # A third-party agent gets the keys its __init__ names; phi is PAG's only.
     specs = bench.expand(["bench_agents:ConstantAgent", "pag"], [TASK], [0], {"action": [0.1, 0.2], "phi": [0.3]})
     assert sorted(s.config_id for s in specs) == [
@@ -159,6 +160,19 @@ def test_local_sweep_writes_one_directory_per_run(sweep):
     assert (config["train"]["agent"], config["train"]["seed"], config["epochs"]) == ("sag", 1, 2)  # the trainer's own
     listing = json.loads((sweep / "sweep.json").read_text())
     assert [r["status"] for r in listing["runs"]] == ["complete"] * 4
+
+
+def test_report_of_some_seeds_and_its_claims(sweep, tmp_path):
+    out = tmp_path / "seed1"
+    assert cli_main(["report", str(sweep), "--out", str(out), "--seeds", "1", "--bootstrap-reps", "50",
+                     "--no-plots"]) == 0
+    with open(out / "auc_configs.csv", newline="") as f:
+        assert {r["seeds"] for r in csv.DictReader(f)} == {"1"}
+    page = (out / "report.md").read_text()
+    assert "only seeds 1: 2 complete run(s) of other seeds left out" in page
+    # The claims name the rule's numbers; SAC and SAG only here, so the PAG claims are not settled.
+    assert "- **PAG improves on SAG: not settled.**" in page and "- **Guided agents (SAG, PAG) jump-start" in page
+    assert "| point-circle | " in page.split("## When the rankings stop changing")[1]
 
 
 def test_report_matches_a_hand_computation(sweep, tmp_path):
