@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from rllg_envs.guides.trained import ACTIVATIONS as NUMPY_ACTIVATIONS
+from rllg_envs.guides.trained import mlp_forward
 
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 # Guide actions may sit exactly on the action bounds (scripted guides push at ±1), where
@@ -84,16 +84,8 @@ def log_prob_of_action(mean: Tensor, log_std: Tensor, action: Tensor) -> Tensor:
 
 
 def numpy_tanh_gaussian(params: dict[str, Tensor], prefix: str, x: np.ndarray, depth: int, activation: str):
-    """(mean, log_std) of a tanh-Gaussian MLP head, in numpy, from the torch parameters.
-
-    The trained guides' forward (``rllg_envs.guides.trained``) multiplies with einsum so that
-    a batch equals a loop over it exactly; acting here keeps BLAS's ``@`` (faster, and the
-    agents' seeded results depend on its rounding).  The activations are the guides'.
-    """
-    act = NUMPY_ACTIVATIONS[activation]
-    for i in range(depth):
-        x = x @ params[f"{prefix}w{i}"].detach().numpy() + params[f"{prefix}b{i}"].detach().numpy()
-        if i < depth - 1:
-            x = act(x)
-    mean, log_std = np.split(x, 2, axis=-1)
+    """(mean, log_std) of a tanh-Gaussian MLP head, in numpy, from the torch parameters,
+    through the guides' MLP forward with BLAS's product (see :func:`mlp_forward`)."""
+    layers = [(params[f"{prefix}w{i}"].detach().numpy(), params[f"{prefix}b{i}"].detach().numpy()) for i in range(depth)]
+    mean, log_std = np.split(mlp_forward(layers, x, activation, product=np.matmul), 2, axis=-1)
     return mean, np.clip(log_std, LOG_STD_MIN, LOG_STD_MAX)

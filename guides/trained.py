@@ -33,6 +33,31 @@ MANIFEST = WEIGHTS_DIR / "manifest.json"
 ACTIVATIONS = {"relu": lambda x: np.maximum(x, 0.0), "tanh": np.tanh}
 
 
+def exact_product(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``x @ w`` with the same sums for every batch size.
+
+    Not BLAS: it sums in another order for one row (gemv) than for many (gemm), so a batch
+    and a loop over it would differ in the last bits.  einsum's own loop (no BLAS without
+    ``optimize``) accumulates over the inner index in a fixed order whatever the batch
+    size: batched == looped, exactly (tests/test_guides.py checks it on every task).
+    """
+    return np.einsum("ni,io->no", x, w)
+
+
+def mlp_forward(layers, x: np.ndarray, activation: str, product=exact_product) -> np.ndarray:
+    """The one numpy MLP forward: ``(w, b)`` layers, ``activation`` between them, none after.
+
+    The guides use :func:`exact_product`; the agents' numpy acting path passes
+    ``np.matmul`` (BLAS: faster, and what their seeded results were computed with).
+    """
+    act = ACTIVATIONS[activation]
+    for i, (w, b) in enumerate(layers):
+        x = product(x, w) + b
+        if i < len(layers) - 1:
+            x = act(x)
+    return x
+
+
 class GuideWeightsError(RuntimeError):
     """A shipped weight file is missing, damaged, or disagrees with its manifest entry."""
 
@@ -109,18 +134,7 @@ class MLPPolicyGuide(Guide):
 
     def mean(self, obs: np.ndarray) -> np.ndarray:
         """The actor's pre-tanh mean of a checked batch (before scaling)."""
-        act = ACTIVATIONS[self.activation]
-        x = obs
-        for i, (w, b) in enumerate(self.layers):
-            # Not ``x @ w``: BLAS sums in another order for one row (gemv) than for many
-            # (gemm), so a batch and a loop over it would differ in the last bits.
-            # einsum's own loop (no BLAS without ``optimize``) accumulates over the inner
-            # index in a fixed order whatever the batch size: batched == looped, exactly
-            # (tests/test_guides.py checks it on every task).
-            x = np.einsum("ni,io->no", x, w) + b
-            if i < len(self.layers) - 1:
-                x = act(x)
-        return x[:, : self.action_dim]
+        return mlp_forward(self.layers, obs, self.activation)[:, : self.action_dim]
 
     def _action(self, obs):
         return np.clip(self.action_scale * np.tanh(self.mean(obs)), -1.0, 1.0).astype(np.float32)
