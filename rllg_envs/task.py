@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import importlib
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
 
 import numpy as np
@@ -178,8 +178,6 @@ class TaskSpec:
 
     def variant(self, v: Variant) -> "TaskSpec":
         """The spec registered under a variant's id."""
-        from dataclasses import replace
-
         return replace(self, id=v.id, kwargs={**self.kwargs, **v.kwargs}, variants=(), page=None, variant_of=self.id)
 
 
