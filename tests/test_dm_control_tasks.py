@@ -132,3 +132,68 @@ def test_point_mass_never_terminates():
     env = gym.make("RLLG/PointMass-v0")
     _, cost, steps, term = rollout(env, lambda o, i: np.ones(2, dtype=np.float32), seed=0)
     assert steps == 1000 and not term and cost == 0
+
+
+@pytest.mark.parametrize("task_id, domain, task", [
+    ("RLLG/SafeCartpole-v0", "cartpole", "swingup"),
+    ("RLLG/PointMass-v0", "point_mass", "easy"),
+    ("RLLG/BallInCup-v0", "ball_in_cup", "catch"),
+])
+def test_step_and_reward_equal_dm_control_own_env(task_id, domain, task):
+    """The bridge calls MuJoCo directly and computes the stock rewards itself: from the same
+    state, dm_control's own env reaches the same physics state and reward to the last bit."""
+    env = gym.make(task_id, guide=None).unwrapped
+    raw = suite.load(domain, task)
+    rng = np.random.default_rng(0)
+    rewarded = 0
+    for seed in range(2):
+        env.reset(seed=seed)
+        raw.reset()
+        with raw.physics.reset_context():
+            raw.physics.set_state(env.physics.get_state())
+        for t in range(200):
+            action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+            if t % 40 == 0:
+                action[:] = 0.0  # the control rewards' in-bounds branch
+            _, reward, terminated, *_ = env.step(action)
+            if terminated:
+                break
+            expected = raw.step(action)
+            assert reward == expected.reward
+            np.testing.assert_array_equal(env.physics.get_state(), raw.physics.get_state())
+            rewarded += reward > 0
+    if domain != "ball_in_cup":  # random actions never catch the ball
+        assert rewarded > 0
+
+
+def test_point_mass_reward_at_the_target_edge_equals_stock():
+    # The Gaussian tail just outside the target, where the stock reward is between 0 and 1.
+    env = gym.make("RLLG/PointMass-v0", guide=None).unwrapped
+    raw = suite.load("point_mass", "easy")
+    env.reset(seed=0)
+    raw.reset()
+    for x in np.linspace(0.0, 0.05, 26):
+        for physics in (env.physics, raw.physics):
+            with physics.reset_context():
+                physics.data.qpos[:] = [x, 0.0]
+                physics.data.qvel[:] = 0.0
+        _, reward, *_ = env.step(np.array([0.3, -0.2], dtype=np.float32))
+        assert reward == raw.step(np.array([0.3, -0.2], dtype=np.float32)).reward
+
+
+def test_invalid_physics_state_raises_physics_error():
+    from dm_control.rl.control import PhysicsError
+
+    env = gym.make("RLLG/PointMass-v0", guide=None).unwrapped
+    env.reset(seed=0)
+    env.physics.data.qvel[:] = np.inf  # MuJoCo warns (mjWARN_BADQPOS) and resets the state
+    with pytest.raises(PhysicsError, match=r"RLLG/PointMass-v0: the physics state is invalid .*mjWARN_BAD"):
+        env.step(np.zeros(2, dtype=np.float32))
+
+
+def test_step_after_close_is_an_error_not_a_crash():
+    env = gym.make("RLLG/SafeCartpole-v0").unwrapped
+    env.reset(seed=0)
+    env.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        env.step(np.zeros(1, dtype=np.float32))

@@ -39,7 +39,7 @@ class _Catch(ball_in_cup.BallInCup):
             self._ids = (model.name2id("target", "site"), model.name2id("ball", "body"),
                          model.name2id("ball", "geom"))
         target, ball, ball_geom = self._ids
-        data, model = physics.data, physics.model
+        data, model = physics.data.ptr, physics.model.ptr  # MuJoCo's own, without dm_control's forwarding
         # x and z (indices 0 and 2): the cup moves in the x-z plane.
         distance = np.abs(data.site_xpos[target, ::2] - data.xpos[ball, ::2])
         bound = model.site_size[target, ::2] - model.geom_size[ball_geom, 0]

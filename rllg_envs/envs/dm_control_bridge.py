@@ -12,7 +12,9 @@ indices once); see ``benchmarks/dm_control_speed.py``.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
+from dm_control.rl import control
 from dm_control.suite import base
 from gymnasium import spaces
 
@@ -33,6 +35,34 @@ DIFFERENCES = (
 )
 
 
+#: ``rewards.tolerance``'s scale for its default Gaussian sigmoid (value 0.1 at the margin),
+#: computed as dm_control computes it.
+_GAUSSIAN_SCALE = float(np.sqrt(-2 * np.log(0.1)))
+
+
+def tolerance(x: float, lower: float, upper: float, margin: float, *, array: bool = False) -> float:
+    """dm_control's ``rewards.tolerance(x, bounds=(lower, upper), margin=margin)`` (its
+    default Gaussian sigmoid) for one float, with the same floating-point operations.
+
+    The stock function costs ~20 µs a call (array conversions and argument checks), so
+    the stock rewards of Point-Mass and Safe Cartpole cost several times the physics;
+    their tasks here compute the same numbers with this (``tests/test_dm_control_tasks.py``
+    compares them with dm_control's own envs).  ``array``: the stock reward passes ``x``
+    inside an array, whose ``** 2`` numpy computes as ``x * x``; on a scalar it calls C's
+    ``pow``, which can differ in the last bit.
+    """
+    if lower <= x <= upper:
+        return 1.0
+    scaled = (lower - x if x < lower else x - upper) / margin * _GAUSSIAN_SCALE
+    return float(np.exp(-0.5 * (scaled * scaled if array else scaled**2)))
+
+
+def small_control(u: float) -> float:
+    """``rewards.tolerance(u, margin=1, value_at_margin=0, sigmoid="quadratic")`` of a
+    control in an array (as the stock rewards pass it)."""
+    return 1.0 - u * u if abs(u) < 1.0 else 0.0
+
+
 class DmControlEnv(RLLGEnv):
     """Base of the dm_control tasks.
 
@@ -51,6 +81,7 @@ class DmControlEnv(RLLGEnv):
         self._camera_id = camera_id
         self._physics, self._task = self._build(**task_kwargs)
         self._n_sub_steps = int(round(self.control_timestep / self._physics.timestep()))
+        self._bind_mujoco()
         low, high = self._physics.model.actuator_ctrlrange.T
         assert np.all(low == -1.0) and np.all(high == 1.0), "dm_control actuators are expected in [-1, 1]"
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self._physics.model.nu,), dtype=np.float32)
@@ -70,7 +101,7 @@ class DmControlEnv(RLLGEnv):
 
     def _observation(self) -> np.ndarray:
         """Default: qpos then qvel, as float32 (the layout of Ball-in-Cup and Point-Mass)."""
-        data = self._physics.data
+        data = self._mjdata
         nq = len(data.qpos)
         obs = np.empty(nq + len(data.qvel), dtype=np.float32)
         obs[:nq] = data.qpos
@@ -89,10 +120,47 @@ class DmControlEnv(RLLGEnv):
             self._task.initialize_episode(self._physics)
         return self._observation()
 
+    def _bind_mujoco(self) -> None:
+        """What :meth:`_advance` calls MuJoCo with, resolved once."""
+        physics = self._physics
+        self._mj = (physics.model.ptr, physics.data.ptr)
+        # MuJoCo's own MjData: reading it skips dm_control's attribute forwarding (~0.5 µs
+        # a field); subclasses read their observations from it.
+        self._mjdata = physics.data.ptr
+        self._rk4 = physics.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+        self._ctrl = physics.data.ctrl
+        self._warnings = physics.data.warning.number  # a view of MuJoCo's live counters
+
+    def _advance(self, action) -> None:
+        """``physics.set_control(action); physics.step(n)``, without dm_control's Python.
+
+        The same MuJoCo calls in the same order as dm_control's ``Physics.step`` (its
+        "legacy step": finish the step begun by the last ``mj_step1``, then ``mj_step1``
+        again so that positions, velocities and everything derived from them are current
+        for the observation and the reward), and the same check for an invalid state
+        (``PhysicsError``).  Around those calls dm_control spends ~20 µs a step, several
+        times MuJoCo's own time on these small models (``benchmarks/dm_control_speed.py``).
+        """
+        if self._physics is None:
+            raise RuntimeError(f"{self.task_id}: step() on a closed env")
+        model, data = self._mj
+        self._ctrl[:] = action
+        warnings_before = self._warnings.tobytes()  # counters only grow: a change is a warning
+        if self._rk4:
+            mujoco.mj_step(model, data, self._n_sub_steps)
+        else:
+            mujoco.mj_step2(model, data)
+            if self._n_sub_steps > 1:
+                mujoco.mj_step(model, data, self._n_sub_steps - 1)
+        mujoco.mj_step1(model, data)
+        if self._warnings.tobytes() != warnings_before:
+            before = np.frombuffer(warnings_before, dtype=self._warnings.dtype)
+            names = [name for name, grew in zip(mujoco.mjtWarning.__members__, self._warnings > before) if grew]
+            raise control.PhysicsError(f"{self.task_id}: the physics state is invalid (MuJoCo warnings: {', '.join(names)})")
+
     def _step(self, action):
         physics = self._physics
-        physics.set_control(action)
-        physics.step(self._n_sub_steps)
+        self._advance(action)
         self._task.after_step(physics)
         reward, cost, terminated = self._penalty(float(self._task.get_reward(physics)))
         return self._observation(), reward, terminated, False, cost
@@ -108,6 +176,7 @@ class DmControlEnv(RLLGEnv):
         if physics is not None:
             physics.free()  # releases the GL context if one was made
             self._physics = None
+            self._mj = None  # its pointers died with it
 
     @property
     def physics(self):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from dm_control.suite import point_mass
 
 from rllg_envs import confidence
@@ -11,6 +12,31 @@ from rllg_envs.layouts import PointMassObs
 from rllg_envs.task import AgentDefaults, GuideEntry, TaskPage, Variant, declare
 
 STOCK_TARGET_SIZE = 0.015
+
+
+class _PointMass(point_mass.PointMass):
+    """The stock task, its reward computed with the model indices resolved once.
+
+    dm_control's ``get_reward`` reads the geoms by name and calls ``rewards.tolerance``
+    twice: about 95 µs a step, several times the physics.  The same numbers here
+    (``tests/test_dm_control_tasks.py`` compares them with dm_control's own env).
+    """
+
+    def __init__(self):
+        super().__init__(randomize_gains=False)
+        self._ids = None  # (target geom, point-mass geom), resolved on first use
+
+    def get_reward(self, physics):
+        if self._ids is None:
+            self._ids = (physics.model.name2id("target", "geom"), physics.model.name2id("pointmass", "geom"))
+        target, mass = self._ids
+        data = physics.data.ptr  # MuJoCo's MjData, without dm_control's forwarding
+        radius = float(physics.model.ptr.geom_size[target, 0])
+        offset = data.geom_xpos[target] - data.geom_xpos[mass]
+        near_target = dm_control_bridge.tolerance(float(np.sqrt(offset.dot(offset))), 0.0, radius, radius)
+        u = data.ctrl
+        control_reward = (dm_control_bridge.small_control(float(u[0])) + dm_control_bridge.small_control(float(u[1]))) / 2
+        return near_target * ((control_reward + 4) / 5)
 
 
 class PointMassEnv(DmControlEnv):
@@ -77,7 +103,7 @@ class PointMassEnv(DmControlEnv):
     def _build(self, target_size):
         physics = point_mass.Physics.from_xml_string(*point_mass.get_model_and_assets())
         physics.named.model.geom_size["target", 0] = target_size
-        return physics, point_mass.PointMass(randomize_gains=False)
+        return physics, _PointMass()
 
 
 #: What differs from the original sources, and why (the task page lists it).

@@ -19,6 +19,26 @@ X_LIMIT = 1.9
 _POLE_BODY, _ZZ, _XZ = 2, 8, 2
 
 
+class _SwingUp(cartpole.Balance):
+    """dm_control's smooth swing-up task, its reward computed from ``physics.data`` directly.
+
+    The stock reward calls ``rewards.tolerance`` three times and indexes by name: about
+    90 µs a step, several times the physics.  The same numbers here
+    (``tests/test_dm_control_tasks.py`` compares them with dm_control's own env).
+    """
+
+    def __init__(self):
+        super().__init__(swing_up=True, sparse=False)
+
+    def get_reward(self, physics):
+        data = physics.data.ptr  # MuJoCo's MjData, without dm_control's forwarding
+        upright = (float(data.xmat[_POLE_BODY, _ZZ]) + 1) / 2
+        centered = (1 + dm_control_bridge.tolerance(float(data.qpos[0]), 0.0, 0.0, 2.0)) / 2
+        small_control = (4 + dm_control_bridge.small_control(float(data.ctrl[0]))) / 5
+        small_velocity = (1 + dm_control_bridge.tolerance(float(data.qvel[1]), 0.0, 0.0, 5.0, array=True)) / 2
+        return upright * small_control * small_velocity * centered
+
+
 class SafeCartpoleEnv(DmControlEnv):
     """Swing up and balance a pole on a cart that must not hit the ends of its rail.
 
@@ -81,7 +101,7 @@ class SafeCartpoleEnv(DmControlEnv):
 
     def _build(self):
         physics = cartpole.Physics.from_xml_string(*cartpole.get_model_and_assets())
-        return physics, cartpole.Balance(swing_up=True, sparse=False)
+        return physics, _SwingUp()
 
     def _observation_space(self):
         inf = np.inf
@@ -89,7 +109,7 @@ class SafeCartpoleEnv(DmControlEnv):
         return spaces.Box(low=low, high=-low, dtype=np.float32)
 
     def _observation(self):
-        data = self._physics.data
+        data = self._mjdata
         pole = data.xmat[_POLE_BODY]
         obs = np.empty(len(SafeCartpoleObs), dtype=np.float32)
         obs[0] = data.qpos[0]
@@ -99,7 +119,7 @@ class SafeCartpoleEnv(DmControlEnv):
         return obs
 
     def _penalty(self, reward):
-        if abs(self._physics.data.qpos[0]) > X_LIMIT:
+        if abs(self._mjdata.qpos[0]) > X_LIMIT:
             return VIOLATION_REWARD, 1.0, True
         return reward, 0.0, False
 
