@@ -174,7 +174,7 @@ class PAG(_Switching, _Scheduled, SAC):
 
     def guide_actions(self, obs, guide_action, deterministic):
         inputs = np.concatenate([obs, guide_action], axis=-1)
-        mean, log_std = nets.numpy_tanh_gaussian(self.params, "xi", inputs, self.depth, self.config.activation)
+        mean, log_std = nets.numpy_tanh_gaussian(self.numpy_layers("xi"), inputs, self.config.activation)
         if not deterministic:
             mean = mean + np.exp(log_std) * torch.randn(mean.shape, generator=self.generator).numpy()
         xi = self.phi * np.tanh(mean)

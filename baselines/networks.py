@@ -83,9 +83,14 @@ def log_prob_of_action(mean: Tensor, log_std: Tensor, action: Tensor) -> Tensor:
     return squash_log_prob(torch.atanh(a), mean, log_std)
 
 
-def numpy_tanh_gaussian(params: dict[str, Tensor], prefix: str, x: np.ndarray, depth: int, activation: str):
-    """(mean, log_std) of a tanh-Gaussian MLP head, in numpy, from the torch parameters,
+def numpy_layers(params: dict[str, Tensor], prefix: str, depth: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The ``(w, b)`` layers of an MLP as numpy views of its torch parameters (no copies)."""
+    return [(params[f"{prefix}w{i}"].detach().numpy(), params[f"{prefix}b{i}"].detach().numpy()) for i in range(depth)]
+
+
+def numpy_tanh_gaussian(layers: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray, activation: str):
+    """(mean, log_std) of a tanh-Gaussian MLP head (:func:`numpy_layers`), in numpy,
     through the guides' MLP forward with BLAS's product (see :func:`mlp_forward`)."""
-    layers = [(params[f"{prefix}w{i}"].detach().numpy(), params[f"{prefix}b{i}"].detach().numpy()) for i in range(depth)]
-    mean, log_std = np.split(mlp_forward(layers, x, activation, product=np.matmul), 2, axis=-1)
-    return mean, np.clip(log_std, LOG_STD_MIN, LOG_STD_MAX)
+    out = mlp_forward(layers, x, activation, product=np.matmul)
+    half = out.shape[-1] // 2
+    return out[..., :half], np.clip(out[..., half:], LOG_STD_MIN, LOG_STD_MAX)

@@ -144,6 +144,7 @@ class SAC:
         self.target = {k: v.clone() for k, v in params.items() if k.startswith("q")}
         self.adam = {f"{m}_{k}": torch.zeros_like(v) for k, v in params.items() for m in ("m", "v")}
         self.step = torch.tensor(0.0)
+        self._numpy_views = {}  # see numpy_layers
 
         self.compiled = bool(compile)
         self.grad = grad if compile else autograd_grad
@@ -327,6 +328,20 @@ class SAC:
         return dict(zip(self.metric_names, self.update_stacked(batch).unbind(0)))
 
     # ---------------------------------------------------------------- acting
+    def numpy_layers(self, prefix: str) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Numpy views of the current ``prefix`` network, made again only after an update.
+
+        An update replaces the parameter tensors (the update is functional), so the views
+        stay valid exactly while the tensors they were made from are still the ones in
+        ``self.params``.  Making them costs more than the forward pass of one observation.
+        """
+        cached = self._numpy_views.get(prefix)
+        names = [f"{prefix}{kind}{i}" for i in range(self.depth) for kind in "wb"]
+        if cached is None or any(cached[0][n] is not self.params[n] for n in names):
+            cached = ({n: self.params[n] for n in names}, nets.numpy_layers(self.params, prefix, self.depth))
+            self._numpy_views[prefix] = cached
+        return cached[1]
+
     def _policy_actions(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
         """π_θ's actions for a float32 batch, computed in numpy.
 
@@ -334,7 +349,7 @@ class SAC:
         overhead dominates; numpy views of the current weights (``Tensor.numpy()`` shares
         memory, no copy) make it several times cheaper.
         """
-        mean, log_std = nets.numpy_tanh_gaussian(self.params, "pi", obs, self.depth, self.config.activation)
+        mean, log_std = nets.numpy_tanh_gaussian(self.numpy_layers("pi"), obs, self.config.activation)
         if deterministic:
             return np.tanh(mean)
         noise = torch.randn(mean.shape, generator=self.generator).numpy()

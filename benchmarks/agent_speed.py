@@ -8,7 +8,9 @@ Four measurements, printed as Markdown tables:
    the evaluation (5 episodes) and the checkpoint, from the trainer's own timers
    (``Trainer.timings``), median over epochs after warm-up.
 2. **Update rate**, same agent and buffer, same run: fused (``K`` updates per compiled
-   call, the trainer's default) against single-call updates (``K = 1``).
+   call, the trainer's default) against single-call updates (``K = 1``); and the work of
+   one update (torch's FLOP counter) as a rate, beside this core's rate on one large
+   matmul (what the kernels could reach at best).
 3. **End to end against Stable-Baselines3's SAC** (64-64, batch 256, one update per
    step, one torch thread), epochs interleaved with ours in the same process so both see
    the same load.  Ours includes its 5 evaluation episodes; SB3's does not evaluate.
@@ -84,6 +86,29 @@ def update_rates(trainer: Trainer, n: int = 1000, rounds: int = 3) -> tuple[floa
     return best["fused"], best["single"]
 
 
+def update_flops(trainer: Trainer) -> float:
+    """Floating-point operations of one update of the trainer's agent (torch's FLOP counter,
+    which counts the matmuls; the update run eagerly, the agent's state restored after)."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    agent = trainer.agent
+    state = agent.state_dict()  # the update is functional: these tensors stay as they are
+    with torch.compiler.set_stance("force_eager"), FlopCounterMode(display=False) as counter:
+        agent.update_from_replay(trainer.buffer, 1, fuse=1)
+    agent.load_state_dict(state)
+    return counter.get_total_flops()
+
+
+def matmul_rate(n: int = 1024, repeats: int = 20) -> float:
+    """FLOP/s of one thread on an ``n``×``n`` float32 matmul: about the most a kernel reaches here."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    a @ b
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        a @ b
+    return 2 * n**3 * repeats / (time.perf_counter() - t0)
+
+
 def startup(env_id: str, agent: str) -> dict[str, float]:
     """Seconds from process start to the end of the first fused update, cold and warm cache."""
     cache = tempfile.mkdtemp(prefix="rllg_inductor_")
@@ -136,7 +161,8 @@ def main():
         for key, rows in samples.items():
             breakdown[key] = {k: statistics.median(r[k] for r in rows) for k in (*PARTS, "total")}
         for agent in args.agents:
-            rates[agent] = update_rates(trainers[(agent, "epoch")])
+            rates[agent] = (*update_rates(trainers[(agent, "epoch")]), update_flops(trainers[(agent, "epoch")]))
+        peak = matmul_rate()
         if model is not None:
             versus = {"ours": breakdown[(args.agents[0], "epoch")]["total"], "sb3": statistics.median(sb3_times)}
         for trainer in trainers.values():
@@ -155,10 +181,12 @@ def main():
         cells = " | ".join(f"{b[k]:.3f}" for k in PARTS)
         print(f"| {agent} | {mode} | {cells} | {b['total']:.3f} | {1000 / b['total']:,.0f} |")
     print("\nUpdates per second, same agent and buffer (best of 3 × 1000):\n")
-    print("| agent | fused | single call | ratio |")
-    print("|---|---|---|---|")
-    for agent, (fused, single) in rates.items():
-        print(f"| {agent} | {fused:,.0f} | {single:,.0f} | {fused / single:.2f}× |")
+    print("| agent | fused | single call | ratio | MFLOP per update | fused GFLOP/s | share of the matmul rate |")
+    print("|---|---|---|---|---|---|---|")
+    for agent, (fused, single, flops) in rates.items():
+        print(f"| {agent} | {fused:,.0f} | {single:,.0f} | {fused / single:.2f}× | {flops / 1e6:.1f} | "
+              f"{fused * flops / 1e9:.1f} | {fused * flops / peak:.0%} |")
+    print(f"\nOne thread on a 1024×1024 float32 matmul: {peak / 1e9:.0f} GFLOP/s.")
     if len(args.agents) > 1:
         base = breakdown[(args.agents[0], "epoch")]["total"]
         for agent in args.agents[1:]:
