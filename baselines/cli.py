@@ -131,7 +131,8 @@ def _report(args) -> int:
     from rllg_envs.baselines import report
 
     result = report.write_report(args.dir, out=args.out, smoothing=args.smoothing, bootstrap_reps=args.bootstrap_reps,
-                                 plots=not args.no_plots, seeds=parse_seeds(args.seeds) if args.seeds else None)
+                                 plots=not args.no_plots, seeds=parse_seeds(args.seeds) if args.seeds else None,
+                                 select_seeds=parse_seeds(args.select_seeds) if args.select_seeds else None)
     print(result.summary())
     return 0
 
@@ -186,6 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bootstrap-reps", type=int, default=2000, help="rliable stratified bootstrap repetitions")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--seeds", help="only the runs of these seeds, e.g. 0-1 or 3,4 (default: every complete run)")
+    p.add_argument("--select-seeds", help="choose each agent's configuration on these seeds only, e.g. 0-2; the "
+                   "others are held out and the report gives the held-out shift (default: the seeds the "
+                   "configurations share)")
     p.set_defaults(func=_report)
     return parser
 

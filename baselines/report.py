@@ -10,6 +10,8 @@ writes, in ``DIR/report`` unless told otherwise:
   all its configurations share, :func:`select_best`), the paper's
   "Total Mean" row, and beside it the paper's own table;
 * ``auc_configs.csv`` — the same for every configuration of the grid;
+* ``heldout.md`` / ``heldout.csv`` — with ``select_seeds`` (``--select-seeds``): the choice
+  made on those seeds, on the seeds held out from it (:func:`heldout_tables`);
 * ``safety.md`` / ``safety.csv`` — cumulative training violations at the end of training and
   evaluation violations summed over all epochs (mean ± std over seeds, and how many seeds
   never violated during training);
@@ -199,8 +201,9 @@ def group(runs: list[Run], notes: list[str]) -> list[Config]:
     return configs
 
 
-def score(configs: list[Config], notes: list[str]) -> tuple[dict[str, float], dict[tuple[str, str], Config]]:
-    """Fill each configuration's per-seed AUC; return CR* per task and each agent's best configuration."""
+def score(configs: list[Config], notes: list[str], select_seeds=None) -> tuple[dict[str, float], dict[tuple[str, str], Config]]:
+    """Fill each configuration's per-seed AUC; return CR* per task and each agent's best
+    configuration (chosen on ``select_seeds`` only, where given: :func:`select_best`)."""
     cr: dict[str, float] = {}
     for task in sorted({c.task for c in configs}, key=task_key):
         group_ = [c for c in configs if c.task == task]
@@ -216,19 +219,31 @@ def score(configs: list[Config], notes: list[str]) -> tuple[dict[str, float], di
             c.unscored = reason
             c.auc = (metrics.normalised_auc(c.curves, cr[task]) if cr[task] != 0
                      else np.full(len(c.runs), math.nan))
-    return cr, select_best(configs)
+    return cr, select_best(configs, select_seeds, notes)
 
 
-def select_best(configs: list[Config]) -> dict[tuple[str, str], Config]:
+def select_best(configs: list[Config], select_seeds=None, notes: list[str] | None = None) -> dict[tuple[str, str], Config]:
     """Each agent's best configuration per task: the highest mean AUC on the seeds that all of
     its configurations share (so extra seeds run for the winner cannot change the choice);
-    on all of each configuration's seeds where they share none."""
+    on all of each configuration's seeds where they share none.
+
+    ``select_seeds`` (e.g. ``{0, 1, 2}``): choose on these seeds only, so that the others are
+    held out from the choice (:func:`heldout_tables` reports how the choice fares on them).
+    A grid none of whose configurations has one of them is chosen by the rule above, and
+    ``notes`` says so."""
     grids: dict[tuple[str, str], list[Config]] = {}
     for c in configs:
         grids.setdefault((c.task, c.agent), []).append(c)
     best = {}
     for key, grid in grids.items():
         shared = set.intersection(*(set(c.seeds) for c in grid))
+        if select_seeds is not None:
+            chosen_on = shared & set(select_seeds)
+            if chosen_on:
+                shared = chosen_on
+            elif notes is not None:
+                notes.append(f"{task_name(key[0])} {agent_name(key[1])}: its configurations share none of the "
+                             f"selection seeds; chosen on {sorted(shared) or 'each one’s own seeds'}")
 
         def selection_auc(c: Config) -> float:
             on = [s in shared for s in c.seeds] if shared else [True] * len(c.seeds)
@@ -257,7 +272,7 @@ def _write_csv(path: Path, header: list[str], rows: list[list]) -> None:
         w.writerows(rows)
 
 
-def auc_tables(out: Path, configs, cr, best) -> tuple[str, list[Path]]:
+def auc_tables(out: Path, configs, cr, best, select_seeds=None) -> tuple[str, list[Path]]:
     tasks = sorted({c.task for c in configs}, key=task_key)
     agents = sorted({c.agent for c in configs}, key=agent_key)
     rows, csv_rows = [], []
@@ -281,8 +296,9 @@ def auc_tables(out: Path, configs, cr, best) -> tuple[str, list[Path]]:
           f"(epochs per task: {k_text}).\n\n" + _markdown(["task"] + [agent_name(a) for a in agents], rows))
     chosen = [[task_name(t), agent_name(a), best[(t, a)].label, ", ".join(map(str, best[(t, a)].seeds))]
               for t in tasks for a in agents if (t, a) in best]
-    md += ("\nConfigurations (the best of each agent's grid, by mean AUC on the seeds its configurations "
-           "share) and seeds:\n\n")
+    rule = ("share" if select_seeds is None else
+            "share among seeds " + ", ".join(map(str, sorted(set(select_seeds)))) + ", the others held out")
+    md += f"\nConfigurations (the best of each agent's grid, by mean AUC on the seeds its configurations {rule}) and seeds:\n\n"
     md += _markdown(["task", "agent", "configuration", "seeds"], chosen)
     paper_rows = []
     for task in tasks:
@@ -317,6 +333,52 @@ def _auc_csv_row(c: Config, cr_star: float) -> list:
     mean, std = metrics.mean_std(c.auc)
     return [c.task, c.agent, c.config_id, len(c.runs), c.curves.shape[1], f"{cr_star:.6g}", f"{mean:.6f}",
             f"{std:.6f}", ";".join(f"{x:.6f}" for x in c.auc)]
+
+
+def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Path]]:
+    """How each choice made on ``select_seeds`` fares on the other seeds (the held-out ones).
+
+    Per task and agent: the chosen configuration's mean AUC on the selection seeds and on the
+    held-out seeds, the shift (held-out − selection), and, where the agent has several
+    configurations, the one the held-out seeds alone would have chosen."""
+    select = set(select_seeds)
+    rows, csv_rows = [], []
+    for (task, agent), c in sorted(best.items(), key=lambda kv: (task_key(kv[0][0]), agent_key(kv[0][1]))):
+        if c.unscored:
+            continue
+        on = np.array([s in select for s in c.seeds])
+        if not on.any() or on.all():
+            continue
+        sel, held = c.auc[on], c.auc[~on]
+        grid = [g for g in configs if g.task == task and g.agent == agent]
+        held_choice = ""
+        if len(grid) > 1:
+            def held_mean(g):
+                mask = np.array([s not in select for s in g.seeds])
+                return float(np.mean(g.auc[mask])) if mask.any() else -math.inf
+            other = max(grid, key=held_mean)
+            held_choice = "the same" if other is c else other.label
+        shift = float(np.mean(held) - np.mean(sel))
+        rows.append([task_name(task), agent_name(agent), c.label, f"{_pm(sel)} ({len(sel)})", f"{_pm(held)} ({len(held)})",
+                     f"{shift:+.2f}", held_choice or "—"])
+        csv_rows.append([task, agent, c.config_id, len(grid), ";".join(map(str, np.array(c.seeds)[on])),
+                         ";".join(map(str, np.array(c.seeds)[~on])), f"{np.mean(sel):.6f}", f"{np.mean(held):.6f}",
+                         f"{shift:.6f}", held_choice])
+    if not rows:
+        return "", []
+    seeds_text = ", ".join(map(str, sorted(select)))
+    md = (f"Each agent's configuration was chosen on seeds {seeds_text}; the other seeds are held out from the "
+          "choice.  Normalised AUC of the chosen configuration, mean ± std (seeds), and the shift "
+          "(held-out − selection); the last column names the configuration the held-out seeds alone would "
+          "choose, where the agent has several.\n\n")
+    md += _markdown(["task", "agent", "chosen configuration", "selection seeds", "held-out seeds", "shift",
+                     "held-out choice"], rows)
+    shifts = [float(r[5]) for r in rows]
+    md += f"\nMean shift over the {len(shifts)} rows: {np.mean(shifts):+.2f}.\n"
+    (out / "heldout.md").write_text(md)
+    _write_csv(out / "heldout.csv", ["task", "agent", "config", "configurations", "selection_seeds", "heldout_seeds",
+                                     "selection_auc", "heldout_auc", "shift", "heldout_choice"], csv_rows)
+    return md, [out / "heldout.md", out / "heldout.csv"]
 
 
 def safety_tables(out: Path, configs, best) -> tuple[str, list[Path]]:
@@ -527,11 +589,13 @@ def _steps_per_epoch(c: Config) -> int:
 
 # --------------------------------------------------------------------------- entry point
 def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2000, plots: bool = True,
-                 seeds=None) -> Report:
+                 seeds=None, select_seeds=None) -> Report:
     """Write every table and plot of the sweep under ``root``; returns what was written.
 
     ``seeds`` (e.g. ``[0, 1]``): only the runs of these seeds (the others are left out and
-    said so), e.g. the seeds every agent has so far, or held-out seeds."""
+    said so), e.g. the seeds every agent has so far, or held-out seeds.  ``select_seeds``
+    (e.g. ``[0, 1, 2]``): choose each agent's configuration on these seeds only; the tables
+    then report the choice on all seeds, and ``heldout.md`` how it fares on the others."""
     root = Path(root)
     if not root.is_dir():
         raise ValueError(f"{root} is not a directory")
@@ -549,8 +613,10 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
                          (f"; {len(incomplete)} incomplete" if incomplete else ""))
     out.mkdir(parents=True, exist_ok=True)
     configs = group(runs, notes)
-    cr, best = score(configs, notes)
-    auc_md, files = auc_tables(out, configs, cr, best)
+    cr, best = score(configs, notes, select_seeds)
+    auc_md, files = auc_tables(out, configs, cr, best, select_seeds)
+    heldout_md, f_heldout = heldout_tables(out, configs, best, select_seeds) if select_seeds is not None else ("", [])
+    files += f_heldout
     safety_md, f2 = safety_tables(out, configs, best)
     rl_md, f3, intervals = rliable_tables(out, configs, best, bootstrap_reps, notes)
     claims_md = claims.claims_section(best, intervals)
@@ -561,7 +627,10 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
             f"{len(runs)} complete runs" + (f", {len(incomplete)} incomplete left out" if incomplete else "") + ".\n",
             "CR* per task (max over agents, configurations and epochs of the seed-mean evaluation return): "
             + ", ".join(f"{task_name(t)} {v:.4g}" for t, v in cr.items()) + ".\n",
-            "## Normalised AUC\n", auc_md, "## Safety\n", safety_md]
+            "## Normalised AUC\n", auc_md]
+    if heldout_md:
+        page += ["## Held-out seeds\n", heldout_md]
+    page += ["## Safety\n", safety_md]
     if rl_md:
         page += ["## rliable aggregates\n", rl_md]
     page += ["## The paper's claims at this budget\n", claims_md, "## When the rankings stop changing\n", stability_md]

@@ -78,6 +78,28 @@ def test_best_configuration_is_chosen_on_the_seeds_all_configurations_share():
     assert report.select_best([a, c])[("T", "pig")] is c
 
 
+def test_choice_on_selection_seeds_and_the_held_out_shift(tmp_path):
+    # beta=1 is better on seeds 0-2, beta=2 on all five: choosing on 0-2 holds 3-4 out.
+    a = _config("pig__beta=1", [0, 1, 2, 3, 4], [0.6, 0.6, 0.6, 0.1, 0.2])
+    b = _config("pig__beta=2", [0, 1, 2, 3, 4], [0.5, 0.5, 0.5, 0.7, 0.7])
+    a.params, b.params = {"beta": 1.0}, {"beta": 2.0}
+    assert report.select_best([a, b])[("T", "pig")] is b
+    best = report.select_best([a, b], select_seeds=[0, 1, 2])
+    assert best[("T", "pig")] is a
+    md, files = report.heldout_tables(tmp_path, [a, b], best, [0, 1, 2])
+    with open(tmp_path / "heldout.csv", newline="") as f:
+        (row,) = list(csv.DictReader(f))
+    assert (row["config"], row["selection_seeds"], row["heldout_seeds"]) == ("pig__beta=1", "0;1;2", "3;4")
+    assert float(row["selection_auc"]) == pytest.approx(0.6) and float(row["heldout_auc"]) == pytest.approx(0.15)
+    assert float(row["shift"]) == pytest.approx(-0.45)
+    assert row["heldout_choice"] == b.label  # the held-out seeds would have chosen beta=2
+    assert "| -0.45 |" in md and "Mean shift over the 1 rows: -0.45" in md
+    # Selection seeds no configuration has: the shared seeds decide, and a note says so.
+    notes = []
+    assert report.select_best([a, b], select_seeds=[7], notes=notes)[("T", "pig")] is b
+    assert notes and "share none of the selection seeds" in notes[0]
+
+
 # --------------------------------------------------------------------------- the grid
 def test_grid_applies_each_key_to_the_agents_it_concerns():
     grid = bench.parse_grid(["phi=0.3,0.5", "delta=0.8,0.9", "hidden=32-32"])
@@ -173,6 +195,21 @@ def test_report_of_some_seeds_and_its_claims(sweep, tmp_path):
     # The claims name the rule's numbers; SAC and SAG only here, so the PAG claims are not settled.
     assert "- **PAG improves on SAG: not settled.**" in page and "- **Guided agents (SAG, PAG) jump-start" in page
     assert "| point-circle | " in page.split("## When the rankings stop changing")[1]
+
+
+def test_report_with_held_out_seeds(sweep, tmp_path):
+    out = tmp_path / "heldout"
+    assert cli_main(["report", str(sweep), "--out", str(out), "--select-seeds", "0", "--bootstrap-reps", "50",
+                     "--no-plots"]) == 0
+    page = (out / "report.md").read_text()
+    assert "## Held-out seeds" in page and "chosen on seeds 0" in page
+    with open(out / "heldout.csv", newline="") as f:
+        rows = {r["agent"]: r for r in csv.DictReader(f)}
+    with open(out / "auc.csv", newline="") as f:
+        per_seed = {r["agent"]: [float(x) for x in r["auc_per_seed"].split(";")] for r in csv.DictReader(f)}
+    for agent in ("sac", "sag"):  # one configuration each: the shift is seed 1's AUC minus seed 0's
+        assert (rows[agent]["selection_seeds"], rows[agent]["heldout_seeds"]) == ("0", "1")
+        assert float(rows[agent]["shift"]) == pytest.approx(per_seed[agent][1] - per_seed[agent][0], abs=1e-5)
 
 
 def test_report_matches_a_hand_computation(sweep, tmp_path):
