@@ -197,5 +197,21 @@ def versions() -> dict:
     return {
         "rllg_envs": rllg_envs.__version__, "python": platform.python_version(), "torch": torch.__version__,
         "gymnasium": gym.__version__, "numpy": np.__version__, "mujoco": mujoco.__version__,
-        "dm_control": dm_control_version, "machine": platform.machine(),
+        "dm_control": dm_control_version, "machine": platform.machine(), "cpu": cpu_model(),
     }
+
+
+def cpu_model() -> str:
+    """The CPU's model name: float results of a seeded run differ in the last bits between
+    CPU models (the kernels vectorise differently), so a run reproduces exactly only on the
+    same kind of CPU (and the same library versions)."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"

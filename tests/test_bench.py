@@ -177,7 +177,7 @@ def test_local_sweep_writes_one_directory_per_run(sweep):
         assert tuple(rows[0]) == CSV_COLUMNS and [r["env_steps"] for r in rows] == ["200", "400"]
         summary = json.loads((d / "summary.json").read_text())
         assert summary["epochs"] == 2 and summary["final_eval_return"] == float(rows[-1]["eval_return"])
-        assert "torch" in json.loads((d / "versions.json").read_text())
+        assert {"torch", "mujoco", "cpu"} <= set(json.loads((d / "versions.json").read_text()))
     config = json.loads((sweep / "RLLG_PointCircle-v0/sag/seed1/config.json").read_text())
     assert (config["train"]["agent"], config["train"]["seed"], config["epochs"]) == ("sag", 1, 2)  # the trainer's own
     listing = json.loads((sweep / "sweep.json").read_text())
