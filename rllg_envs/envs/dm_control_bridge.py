@@ -2,12 +2,14 @@
 
 Why not ``control.Environment`` + Shimmy: the three tasks need flat observations in a
 fixed order (``rllg_envs.layouts``), their own start distributions and penalties, and all
-randomness from Gymnasium's seeded generator.  Stepping the physics directly and reading
-the observation straight out of ``physics.data`` does all of that and skips the
-observation dicts, ``TimeStep`` objects and flattening of the generic path: with the
-guide off a step costs the same as dm_control's own (Point-Mass, within a few per cent)
-or less (Safe Cartpole 1.25x, Ball-in-Cup 1.47x faster, its reward resolving the model
-indices once); see ``benchmarks/dm_control_speed.py``.
+randomness from Gymnasium's seeded generator.  The bridge calls MuJoCo's step functions
+itself (the same calls as dm_control's ``Physics.step``), reads the observation straight
+out of MuJoCo's ``MjData`` and computes the stock rewards with the model indices resolved
+once (:func:`tolerance`): the same physics and rewards to the last bit as dm_control's own
+env (tested), without its observation dicts, ``TimeStep`` objects, named indexing and
+Python around each MuJoCo call, which cost several times the physics of these small
+models.  With the guide off a step is about 2× (Ball-in-Cup), 4–5× (Point-Mass) and 8×
+(Safe Cartpole) faster than dm_control's own; see ``benchmarks/dm_control_speed.py``.
 """
 
 from __future__ import annotations
