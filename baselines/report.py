@@ -374,7 +374,9 @@ def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Pa
     md += _markdown(["task", "agent", "chosen configuration", "selection seeds", "held-out seeds", "shift",
                      "held-out choice"], rows)
     shifts = [float(r[5]) for r in rows]
-    md += f"\nMean shift over the {len(shifts)} rows: {np.mean(shifts):+.2f}.\n"
+    # The median: one task's AUC scale (Point-Reach's CR* near 0) must not decide the summary.
+    md += (f"\nMedian shift over the {len(shifts)} rows: {np.median(shifts):+.2f}; negative in "
+           f"{sum(s < 0 for s in shifts)} of them.\n")
     (out / "heldout.md").write_text(md)
     _write_csv(out / "heldout.csv", ["task", "agent", "config", "configurations", "selection_seeds", "heldout_seeds",
                                      "selection_auc", "heldout_auc", "shift", "heldout_choice"], csv_rows)

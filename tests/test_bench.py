@@ -93,7 +93,7 @@ def test_choice_on_selection_seeds_and_the_held_out_shift(tmp_path):
     assert float(row["selection_auc"]) == pytest.approx(0.6) and float(row["heldout_auc"]) == pytest.approx(0.15)
     assert float(row["shift"]) == pytest.approx(-0.45)
     assert row["heldout_choice"] == b.label  # the held-out seeds would have chosen beta=2
-    assert "| -0.45 |" in md and "Mean shift over the 1 rows: -0.45" in md
+    assert "| -0.45 |" in md and "Median shift over the 1 rows: -0.45; negative in 1 of them." in md
     # Selection seeds no configuration has: the shared seeds decide, and a note says so.
     notes = []
     assert report.select_best([a, b], select_seeds=[7], notes=notes)[("T", "pig")] is b
