@@ -8,7 +8,7 @@ out of MuJoCo's ``MjData`` and computes the stock rewards with the model indices
 once (:func:`tolerance`): the same physics and rewards to the last bit as dm_control's own
 env (tested), without its observation dicts, ``TimeStep`` objects, named indexing and
 Python around each MuJoCo call, which cost several times the physics of these small
-models.  With the guide off a step is about 2× (Ball-in-Cup), 4–5× (Point-Mass) and 8×
+models.  With the guide off a step is about 2× (Ball-in-Cup), 7× (Point-Mass) and 8×
 (Safe Cartpole) faster than dm_control's own; see ``benchmarks/dm_control_speed.py``.
 """
 
