@@ -336,8 +336,8 @@ class SAC:
         ``self.params``.  Making them costs more than the forward pass of one observation.
         """
         cached = self._numpy_views.get(prefix)
-        names = [f"{prefix}{kind}{i}" for i in range(self.depth) for kind in "wb"]
-        if cached is None or any(cached[0][n] is not self.params[n] for n in names):
+        if cached is None or any(t is not self.params[n] for n, t in cached[0].items()):
+            names = [f"{prefix}{kind}{i}" for i in range(self.depth) for kind in "wb"]
             cached = ({n: self.params[n] for n in names}, nets.numpy_layers(self.params, prefix, self.depth))
             self._numpy_views[prefix] = cached
         return cached[1]

@@ -46,7 +46,7 @@ def tolerance(x: float, lower: float, upper: float, margin: float, *, array: boo
     """dm_control's ``rewards.tolerance(x, bounds=(lower, upper), margin=margin)`` (its
     default Gaussian sigmoid) for one float, with the same floating-point operations.
 
-    The stock function costs ~20 µs a call (array conversions and argument checks), so
+    The stock function spends most of its time in array conversions and argument checks, so
     the stock rewards of Point-Mass and Safe Cartpole cost several times the physics;
     their tasks here compute the same numbers with this (``tests/test_dm_control_tasks.py``
     compares them with dm_control's own envs).  ``array``: the stock reward passes ``x``
@@ -125,10 +125,9 @@ class DmControlEnv(RLLGEnv):
     def _bind_mujoco(self) -> None:
         """What :meth:`_advance` calls MuJoCo with, resolved once."""
         physics = self._physics
-        self._mj = (physics.model.ptr, physics.data.ptr)
-        # MuJoCo's own MjData: reading it skips dm_control's attribute forwarding (~0.5 µs
-        # a field); subclasses read their observations from it.
-        self._mjdata = physics.data.ptr
+        # MuJoCo's own MjModel / MjData: reading them skips dm_control's attribute
+        # forwarding; subclasses read their observations from _mjdata.
+        self._mjmodel, self._mjdata = physics.model.ptr, physics.data.ptr
         self._rk4 = physics.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
         self._ctrl = physics.data.ctrl
         self._warnings = physics.data.warning.number  # a view of MuJoCo's live counters
@@ -140,12 +139,12 @@ class DmControlEnv(RLLGEnv):
         "legacy step": finish the step begun by the last ``mj_step1``, then ``mj_step1``
         again so that positions, velocities and everything derived from them are current
         for the observation and the reward), and the same check for an invalid state
-        (``PhysicsError``).  Around those calls dm_control spends ~20 µs a step, several
-        times MuJoCo's own time on these small models (``benchmarks/dm_control_speed.py``).
+        (``PhysicsError``).  dm_control's Python around those calls costs several times
+        MuJoCo's own time on these small models (``benchmarks/dm_control_speed.py``).
         """
         if self._physics is None:
             raise RuntimeError(f"{self.task_id}: step() on a closed env")
-        model, data = self._mj
+        model, data = self._mjmodel, self._mjdata
         self._ctrl[:] = action
         warnings_before = self._warnings.tobytes()  # counters only grow: a change is a warning
         if self._rk4:
@@ -178,7 +177,7 @@ class DmControlEnv(RLLGEnv):
         if physics is not None:
             physics.free()  # releases the GL context if one was made
             self._physics = None
-            self._mj = None  # its pointers died with it
+            self._mjmodel = self._mjdata = None  # they died with it
 
     @property
     def physics(self):

@@ -18,7 +18,7 @@ class _PointMass(point_mass.PointMass):
     """The stock task, its reward computed with the model indices resolved once.
 
     dm_control's ``get_reward`` reads the geoms by name and calls ``rewards.tolerance``
-    twice: about 95 µs a step, several times the physics.  The same numbers here
+    twice: several times the cost of the physics step (measured: 6×).  The same numbers here
     (``tests/test_dm_control_tasks.py`` compares them with dm_control's own env).
     """
 

@@ -22,8 +22,8 @@ _POLE_BODY, _ZZ, _XZ = 2, 8, 2
 class _SwingUp(cartpole.Balance):
     """dm_control's smooth swing-up task, its reward computed from ``physics.data`` directly.
 
-    The stock reward calls ``rewards.tolerance`` three times and indexes by name: about
-    90 µs a step, several times the physics.  The same numbers here
+    The stock reward calls ``rewards.tolerance`` three times and indexes by name: several
+    times the cost of the physics step (measured: 4×).  The same numbers here
     (``tests/test_dm_control_tasks.py`` compares them with dm_control's own env).
     """
 
