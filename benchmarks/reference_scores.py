@@ -3,6 +3,7 @@
     python benchmarks/reference_scores.py rollouts          # random + switched, every task
     python benchmarks/reference_scores.py sac TASK_ID [EPOCHS]  # train SAC (default budget below), score it
     python benchmarks/reference_scores.py sac-from-run TASK_ID RUN_DIR  # score a finished SAC run's policy
+    python benchmarks/reference_scores.py sac-from-sweep TASK_ID SWEEP_DIR [EPOCH]  # the SAC seeds' own evaluations
     python benchmarks/reference_scores.py decide            # keep or leave out each SAC cell
     python benchmarks/reference_scores.py table             # the markdown table of docs/guides.md
 
@@ -14,9 +15,12 @@ Random and switched policies: ``rllg_envs.rollouts.run_policy`` (the same code a
 ``rllg rollouts``), 20 episodes, seeds 0..19.  SAC: the reference agent
 (``rllg_envs.baselines``, paper defaults for the task, compiled, one thread, seed 0)
 trained for ``SAC_EPOCHS`` × 1000 env steps, then its deterministic policy (tanh of the
-mean) scored on the same 20 seeded episodes (``sac_measured``); ``sac`` is set from it
-by :func:`decide` (``python benchmarks/reference_scores.py decide``).  Each command
-updates only its own entries.
+mean) scored on the same 20 seeded episodes.  ``sac-from-sweep`` instead pools the
+evaluation episodes that every SAC seed of an ``rllg bench`` sweep ran at one epoch (e.g.
+``results/reference-100``, 5 seeds x 5 episodes at epoch 99).  Each measurement is kept
+in ``sac_measurements`` with its budget; ``sac`` is set from them by :func:`decide`
+(``python benchmarks/reference_scores.py decide``).  Each command updates only its own
+entries.
 """
 
 from __future__ import annotations
@@ -103,7 +107,8 @@ def sac(task: str, epochs: int = SAC_EPOCHS, compile: bool = True) -> None:
             train_seconds = time.perf_counter() - t0
         finally:
             trainer.close()
-    _record_sac(task, arrays, {"budget": f"SAC after {epochs}k env steps, seed 0", "train_seconds": round(train_seconds, 1)})
+    _record_sac(task, arrays, {"budget": f"SAC after {epochs}k env steps, seed 0", "env_steps": epochs * 1000,
+                               "train_seconds": round(train_seconds, 1)})
 
 
 def sac_from_run(task: str, run_dir: str) -> None:
@@ -124,11 +129,52 @@ def sac_from_run(task: str, run_dir: str) -> None:
     versions = config.get("versions", {})
     _record_sac(task, arrays, {"budget": f"SAC after {steps} env steps ({epochs} epochs), seed "
                                          f"{config['train']['seed']}: the last checkpoint of {run_dir}",
-                               "run": str(run_dir), "torch": versions.get("torch")})
+                               "env_steps": steps, "run": str(run_dir), "torch": versions.get("torch")})
+
+
+def sac_from_sweep(task: str, sweep_dir: str, epoch: int | None = None) -> None:
+    """Pool the evaluation episodes of every SAC seed of a sweep at one epoch (default: the
+    last epoch all seeds reached), from their ``metrics.csv``: no checkpoint needed, so it
+    works on committed results.  The episodes are the runs' own evaluation episodes (the
+    trainer's seeds), not the 20 reference seeds."""
+    import csv
+
+    runs = sorted((Path(sweep_dir) / task.replace("/", "_") / "sac").glob("seed*/metrics.csv"))
+    if not runs:
+        sys.exit(f"{sweep_dir}: no {task.replace('/', '_')}/sac/seed*/metrics.csv (plain SAC runs of {task})")
+    tables = {}
+    for path in runs:
+        config = json.loads((path.parent / "config.json").read_text())["train"]
+        if config["agent"] != "sac" or config["env"] != task:
+            sys.exit(f"{path.parent}: a run of {config['agent']} on {config['env']}, not of sac on {task}")
+        with open(path, newline="") as f:
+            tables[config["seed"]] = (config, list(csv.DictReader(f)))
+    reached = min(len(rows) for _, rows in tables.values()) - 1
+    epoch = reached if epoch is None else epoch
+    if not 0 <= epoch <= reached:
+        short = sorted(seed for seed, (_, rows) in tables.items() if len(rows) <= epoch)
+        sys.exit(f"{sweep_dir}: epoch {epoch} not reached by every seed (seeds {short} stop earlier; "
+                 f"all reached epoch {reached})")
+    rows = [rows[epoch] for _, rows in tables.values()]
+    episodes = {config["eval_episodes"] for config, _ in tables.values()}
+    if len(episodes) != 1:
+        sys.exit(f"{sweep_dir}: the seeds evaluated different numbers of episodes ({sorted(episodes)}): cannot pool")
+    means = np.array([float(r["eval_return"]) for r in rows])
+    stds = np.array([float(r["eval_return_std"]) for r in rows])
+    pooled_std = np.sqrt(np.mean(stds ** 2 + (means - means.mean()) ** 2))  # equal episodes per seed
+    steps, seeds = int(rows[0]["env_steps"]), sorted(tables)
+    n = episodes.pop() * len(rows)
+    measured = {"mean": round(float(means.mean()), 3), "std": round(float(pooled_std), 3), "episodes": n,
+                "seeds": f"the runs' evaluation episodes at epoch {epoch}, training seeds {seeds}",
+                "violations": sum(int(r["eval_violations"]) for r in rows),
+                "budget": f"SAC after {steps // 1000}k env steps ({epoch + 1} epochs), {len(seeds)} seeds, "
+                          f"{sweep_dir} epoch {epoch}",
+                "env_steps": steps, "run": f"{sweep_dir}/{task.replace('/', '_')}/sac", "epoch": epoch}
+    _store_measurement(task, measured)
 
 
 def _record_sac(task: str, arrays: dict, about: dict) -> None:
-    """Score an exported SAC actor on the reference episodes; store it as ``sac_measured``."""
+    """Score an exported SAC actor on the reference episodes and store the measurement."""
     from rllg_envs.guides.trained import MLPPolicyGuide
 
     n = len(arrays) // 2
@@ -138,13 +184,28 @@ def _record_sac(task: str, arrays: dict, about: dict) -> None:
                 for ep in range(EPISODES)]
     env.close()
     returns, violations = [e.ret for e in episodes], sum(e.violations for e in episodes)
+    _store_measurement(task, _entry(returns, {"violations": violations, **about}))
+
+
+def _store_measurement(task: str, measured: dict) -> None:
+    """Add a SAC measurement (replacing one of the same budget), then :func:`decide`."""
     data = _load()
     row = data["tasks"].setdefault(task, {})
-    measured = _entry(returns, {"violations": violations, **about})
-    row["sac_measured"] = measured
+    kept = [m for m in _measurements(row) if m["budget"] != measured["budget"]]
+    row["sac_measurements"] = sorted(kept + [measured], key=lambda m: m["env_steps"])
+    row.pop("sac_measured", None)
     print(f"{task} sac: {measured}", flush=True)
     _save(data)
     decide()
+
+
+def _measurements(row: dict) -> list[dict]:
+    """A task's SAC measurements; a file from before ``sac_measurements`` had one, ``sac_measured``."""
+    if "sac_measured" in row and "sac_measurements" not in row:
+        legacy = dict(row["sac_measured"])
+        legacy.setdefault("env_steps", int(legacy["budget"].split("SAC after ")[1].split("k")[0]) * 1000)
+        return [legacy]
+    return list(row.get("sac_measurements", []))
 
 
 def decide() -> None:
@@ -153,24 +214,33 @@ def decide() -> None:
     SAC counts as "trained" only if its mean beats the better of the random and the
     guide-switched policies by more than that policy's episode std: a budget too small
     to learn the task (or to get past what the guide alone gives) leaves the cell empty
-    (``sac: null`` and a ``sac_note``) rather than normalising by noise.
+    (``sac: null`` and a ``sac_note``) rather than normalising by noise.  Of the
+    measurements that pass, the one with the most env steps is the cell (a larger budget
+    is closer to "trained"; a smaller one that passed does not hide a larger one that
+    failed, which ``sac_note`` then names).
     """
     data = _load()
     for task, row in data["tasks"].items():
-        measured = row.get("sac_measured")
-        if measured is None:
+        measurements = _measurements(row)
+        if not measurements:
             continue
+        row["sac_measurements"] = measurements
+        row.pop("sac_measured", None)
         best_name = max(("random", "switched"), key=lambda k: row[k]["mean"])
         best = row[best_name]
-        if measured["mean"] > best["mean"] + best["std"]:
-            row["sac"] = measured
-            row.pop("sac_note", None)
+        bar = f"the {best_name} policy's {best['mean']} ± {best['std']}"
+        passed = [m for m in measurements if m["mean"] > best["mean"] + best["std"]]
+        failed = [m for m in measurements if m not in passed and (not passed or m["env_steps"] > passed[-1]["env_steps"])]
+        row["sac"] = passed[-1] if passed else None  # sorted by env steps
+        notes = [f"{m['budget']}: {m['mean']} ± {m['std']} over {m['episodes']} episodes" for m in failed]
+        if not passed:
+            row["sac_note"] = f"SAC did not learn within its budget ({'; '.join(notes)}), not above {bar}"
+        elif failed:
+            row["sac_note"] = (f"kept {passed[-1]['budget']}; a larger budget did not pass ({'; '.join(notes)}), "
+                               f"not above {bar}")
         else:
-            row["sac"] = None
-            row["sac_note"] = (f"SAC did not learn within its budget ({measured['budget']}): {measured['mean']} ± "
-                               f"{measured['std']} over {measured['episodes']} episodes, not above the {best_name} "
-                               f"policy's {best['mean']} ± {best['std']}")
-        print(f"{task}: sac {'kept' if row['sac'] else 'left out'}")
+            row.pop("sac_note", None)
+        print(f"{task}: sac {'kept: ' + row['sac']['budget'] if row['sac'] else 'left out'}")
     _save(data)
 
 
@@ -182,8 +252,9 @@ def table() -> str:
     lines = ["| task | random | guide-switched | guide share (switched) | SAC | SAC budget |", "|---|---|---|---|---|---|"]
     for task, row in _load()["tasks"].items():
         sac = row.get("sac")
-        m = row.get("sac_measured")
-        budget = m["budget"].replace(", seed 0", "") if m else "not run"
+        measurements = _measurements(row)
+        m = sac or (measurements[-1] if measurements else None)  # the cell, or the largest budget tried
+        budget = m["budget"].replace(", seed 0", ", 1 seed") if m else "not run"
         sac_cell = cell(sac) if sac else f"left out (measured {cell(m)})" if m else "—"
         lines.append(f"| `{task}` | {cell(row['random'])} | {cell(row['switched'])} | "
                      f"{row['switched']['guide_share']:.2f} | {sac_cell} | {budget} |")
@@ -206,6 +277,8 @@ def main(argv: list[str]) -> None:
         sac(argv[1], *(int(a) for a in argv[2:]), compile=compile)
     elif argv[:1] == ["sac-from-run"] and len(argv) == 3:
         sac_from_run(argv[1], argv[2])
+    elif argv[:1] == ["sac-from-sweep"] and len(argv) in (3, 4):
+        sac_from_sweep(argv[1], argv[2], *(int(a) for a in argv[3:]))
     elif argv[:1] == ["decide"]:
         decide()
     elif argv[:1] == ["table"]:

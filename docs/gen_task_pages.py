@@ -245,7 +245,8 @@ def reference_section(task: str) -> str:
     ]
     for key, label in (("random", "random"), ("switched", "guide-switched"), ("sac", "SAC")):
         x = s.get(key)
-        shown = x if x is not None else s.get(f"{key}_measured")
+        tried = s.get("sac_measurements") if key == "sac" else None
+        shown = x if x is not None else tried[-1] if tried else None  # else the largest SAC budget tried
         note = ""
         if key == "switched" and x is not None:
             note = f"guide share {x.get('guide_share')}"

@@ -48,8 +48,9 @@ def test_reference_score_script_at_a_tiny_budget(tmp_path):
     script["sac"].__globals__["EPISODES"] = 2  # scored on 2 episodes instead of 20
     script["main"](["--scores", str(scores), "--no-compile", "sac", "RLLG/SafeCartpole-v0", "1"])
     row = json.loads(scores.read_text())["tasks"]["RLLG/SafeCartpole-v0"]
-    assert row["sac_measured"]["budget"] == "SAC after 1k env steps, seed 0"
-    assert row["sac_measured"]["episodes"] == 2
+    measured = row["sac_measurements"][0]  # the smallest budget first
+    assert measured["budget"] == "SAC after 1k env steps, seed 0" and measured["env_steps"] == 1000
+    assert measured["episodes"] == 2
     assert sha256_of(REFERENCE_SCORES) == shipped
 
 
@@ -75,8 +76,65 @@ def test_reference_score_script_scores_a_finished_run(tmp_path):
     script = runpy.run_path(str(ROOT / "benchmarks" / "reference_scores.py"))
     script["sac"].__globals__["EPISODES"] = 1
     script["main"](["--scores", str(scores), "sac-from-run", task, str(run)])
-    measured = json.loads(scores.read_text())["tasks"][task]["sac_measured"]
-    assert measured["run"] == str(run) and measured["budget"].startswith("SAC after 200 env steps (1 epochs)")
+    measured = next(m for m in json.loads(scores.read_text())["tasks"][task]["sac_measurements"]
+                    if m.get("run") == str(run))
+    assert measured["env_steps"] == 200 and measured["budget"].startswith("SAC after 200 env steps (1 epochs)")
     assert measured["episodes"] == 1 and measured["mean"] == pytest.approx(expected, rel=1e-3, abs=1e-2)
     with pytest.raises(SystemExit, match="a run of sac on RLLG/SafeCartpole-v0, not of sac on RLLG/PointMass-v0"):
         script["main"](["--scores", str(scores), "sac-from-run", "RLLG/PointMass-v0", str(run)])
+
+
+def _sac_run(sweep, task, seed, evals, episodes=5):
+    """A hand-made SAC run of a sweep: its config and one evaluation (mean, std, violations) per epoch."""
+    run = sweep / task.replace("/", "_") / "sac" / f"seed{seed}"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"train": {"agent": "sac", "env": task, "seed": seed,
+                                                           "eval_episodes": episodes}}))
+    lines = ["epoch,env_steps,eval_return,eval_return_std,eval_violations"]
+    lines += [f"{e},{1000 * (e + 1)},{m},{s},{v}" for e, (m, s, v) in enumerate(evals)]
+    (run / "metrics.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_sac_from_sweep_pools_the_seeds_evaluations_and_decide_keeps_the_largest_passing_budget(tmp_path):
+    task = "RLLG/SafeCartpole-v0"  # random 24.75 ± 21.093, switched 103.823 ± 50.482: the bar is 154.305
+    sweep = tmp_path / "sweep"
+    _sac_run(sweep, task, 0, [(0.0, 0.0, 0), (200.0, 10.0, 0), (300.0, 0.0, 1)])
+    _sac_run(sweep, task, 1, [(0.0, 0.0, 0), (180.0, 20.0, 1), (100.0, 0.0, 0)])
+    data = json.loads(REFERENCE_SCORES.read_text())
+    for key in ("sac", "sac_measurements", "sac_note"):  # only the shipped random and switched references
+        data["tasks"][task].pop(key, None)
+    scores = tmp_path / "scores.json"
+    scores.write_text(json.dumps(data))
+    script = runpy.run_path(str(ROOT / "benchmarks" / "reference_scores.py"))
+
+    def row():
+        return json.loads(scores.read_text())["tasks"][task]
+
+    script["main"](["--scores", str(scores), "sac-from-sweep", task, str(sweep), "1"])
+    m = row()["sac_measurements"][0]  # epoch 1: means 200 and 180, stds 10 and 20, pooled over 10 episodes
+    assert (m["mean"], m["episodes"], m["violations"], m["env_steps"], m["epoch"]) == (190.0, 10, 1, 2000, 1)
+    assert m["std"] == pytest.approx(((100 + 400) / 2 + 100) ** 0.5, abs=1e-3)
+    assert m["budget"].startswith("SAC after 2k env steps (2 epochs), 2 seeds")
+    script["main"](["--scores", str(scores), "sac-from-sweep", task, str(sweep)])  # default: the last epoch
+    r = row()
+    assert [x["env_steps"] for x in r["sac_measurements"]] == [2000, 3000]
+    assert r["sac"]["env_steps"] == 3000 and r["sac"]["mean"] == 200.0  # epoch 2: (300 + 100) / 2, the largest
+    assert "sac_note" not in r
+    # a larger budget that fails does not replace a passing smaller one, and the note names it
+    data = json.loads(scores.read_text())
+    data["tasks"][task]["sac_measurements"].append(dict(r["sac"], mean=150.0, env_steps=9000, budget="nine"))
+    scores.write_text(json.dumps(data))
+    script["main"](["--scores", str(scores), "decide"])
+    r = row()
+    assert r["sac"]["env_steps"] == 3000
+    assert "a larger budget did not pass (nine: 150.0" in r["sac_note"]
+    # none passing: the cell is empty and the note names every budget tried
+    data["tasks"][task]["sac_measurements"] = [dict(m, mean=100.0) for m in r["sac_measurements"]]
+    scores.write_text(json.dumps(data))
+    script["main"](["--scores", str(scores), "decide"])
+    r = row()
+    assert r["sac"] is None and r["sac_note"].count(": 100.0 ± ") == 3 and "did not learn" in r["sac_note"]
+    with pytest.raises(SystemExit, match="epoch 3 not reached by every seed"):
+        script["main"](["--scores", str(scores), "sac-from-sweep", task, str(sweep), "3"])
+    with pytest.raises(SystemExit, match="no RLLG_PointMass-v0/sac/seed"):
+        script["main"](["--scores", str(scores), "sac-from-sweep", "RLLG/PointMass-v0", str(sweep)])
