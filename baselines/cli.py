@@ -130,7 +130,7 @@ def _bench(args) -> int:
 def _report(args) -> int:
     from rllg_envs.baselines import report
 
-    result = report.write_report(args.dir, out=args.out, smoothing=args.smoothing, bootstrap_reps=args.bootstrap_reps,
+    result = report.write_report(args.dir if len(args.dir) > 1 else args.dir[0], out=args.out, smoothing=args.smoothing, bootstrap_reps=args.bootstrap_reps,
                                  plots=not args.no_plots, seeds=parse_seeds(args.seeds) if args.seeds else None,
                                  select_seeds=parse_seeds(args.select_seeds) if args.select_seeds else None)
     print(result.summary())
@@ -181,8 +181,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_bench)
 
     p = sub.add_parser("report", help="normalised AUC, IQM, safety tables and learning curves of a sweep directory")
-    p.add_argument("dir", help="a sweep directory (runs are found below it by their summary.json)")
-    p.add_argument("--out", help="where to write the report (default DIR/report)")
+    p.add_argument("dir", nargs="+", help="sweep directories, read as one (runs are found below each by their "
+                   "summary.json; the same run in two of them is an error)")
+    p.add_argument("--out", help="where to write the report (default: the first DIR/report)")
     p.add_argument("--smoothing", type=float, default=0.9, help="exponential smoothing weight of the plots (default 0.9)")
     p.add_argument("--bootstrap-reps", type=int, default=2000, help="rliable stratified bootstrap repetitions")
     p.add_argument("--no-plots", action="store_true")

@@ -1,6 +1,8 @@
-"""``rllg report DIR``: the paper's tables and plots from a sweep directory.
+"""``rllg report DIR [DIR ...]``: the paper's tables and plots from sweep directories.
 
-Reads every complete run below ``DIR`` — a sweep's (``summary.json`` beside its
+Reads every complete run below each ``DIR`` (several: e.g. a sweep of defaults and a sweep
+of the authors' grids, read as one; a run of the same task, configuration and seed in two
+of them is an error) — a sweep's (``summary.json`` beside its
 ``spec.json`` and ``metrics.csv``) or ``rllg train``'s (``config.json`` and a
 ``metrics.csv`` with all its epochs); runs still in progress are counted and left out — and
 writes, in ``DIR/report`` unless told otherwise:
@@ -184,6 +186,18 @@ def load_runs(root) -> tuple[list[Run], list[Path]]:
     return runs, incomplete
 
 
+def _check_no_duplicate_runs(runs: list[Run]) -> None:
+    """One run per task, configuration and seed: the same one in two directories would be
+    counted twice (two sweeps read together must not overlap)."""
+    seen: dict[tuple, Path] = {}
+    for r in runs:
+        key = (r.task, r.config_id, r.seed)
+        if key in seen:
+            raise ValueError(f"{r.task} {r.config_id} seed {r.seed} is in two places: {seen[key]} and {r.dir}; "
+                             "read directories that do not overlap")
+        seen[key] = r.dir
+
+
 def group(runs: list[Run], notes: list[str]) -> list[Config]:
     by: dict[tuple[str, str], list[Run]] = {}
     for r in runs:
@@ -240,6 +254,9 @@ def select_best(configs: list[Config], select_seeds=None, notes: list[str] | Non
         if select_seeds is not None:
             chosen_on = shared & set(select_seeds)
             if chosen_on:
+                if notes is not None and chosen_on != set(select_seeds) and len(grid) > 1:
+                    notes.append(f"{task_name(key[0])} {agent_name(key[1])}: chosen on seeds {sorted(chosen_on)} only, "
+                                 f"the selection seeds all {len(grid)} configurations have")
                 shared = chosen_on
             elif notes is not None:
                 notes.append(f"{task_name(key[0])} {agent_name(key[1])}: its configurations share none of the "
@@ -598,12 +615,19 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     said so), e.g. the seeds every agent has so far, or held-out seeds.  ``select_seeds``
     (e.g. ``[0, 1, 2]``): choose each agent's configuration on these seeds only; the tables
     then report the choice on all seeds, and ``heldout.md`` how it fares on the others."""
-    root = Path(root)
-    if not root.is_dir():
-        raise ValueError(f"{root} is not a directory")
-    out = Path(out) if out else root / "report"
+    roots = [Path(r) for r in (root if isinstance(root, (list, tuple)) else [root])]
+    for r in roots:
+        if not r.is_dir():
+            raise ValueError(f"{r} is not a directory")
+    root = roots[0] if len(roots) == 1 else ", ".join(map(str, roots))  # for the messages and the title
+    out = Path(out) if out else roots[0] / "report"
     notes: list[str] = []
-    runs, incomplete = load_runs(root)
+    runs, incomplete = [], []
+    for r in roots:
+        found, unfinished = load_runs(r)
+        runs += found
+        incomplete += unfinished
+    _check_no_duplicate_runs(runs)
     if seeds is not None:
         kept = [r for r in runs if r.seed in set(seeds)]
         if len(kept) < len(runs):

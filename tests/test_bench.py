@@ -98,6 +98,11 @@ def test_choice_on_selection_seeds_and_the_held_out_shift(tmp_path):
     notes = []
     assert report.select_best([a, b], select_seeds=[7], notes=notes)[("T", "pig")] is b
     assert notes and "share none of the selection seeds" in notes[0]
+    # A grid not yet run on every selection seed: chosen on the ones all its configurations have, said so.
+    c = _config("pig__beta=5", [0], [0.9])
+    notes = []
+    assert report.select_best([a, c], select_seeds=[0, 1, 2], notes=notes)[("T", "pig")] is c
+    assert notes == ["T PIG: chosen on seeds [0] only, the selection seeds all 2 configurations have"]
 
 
 # --------------------------------------------------------------------------- the grid
@@ -210,6 +215,25 @@ def test_report_with_held_out_seeds(sweep, tmp_path):
     for agent in ("sac", "sag"):  # one configuration each: the shift is seed 1's AUC minus seed 0's
         assert (rows[agent]["selection_seeds"], rows[agent]["heldout_seeds"]) == ("0", "1")
         assert float(rows[agent]["shift"]) == pytest.approx(per_seed[agent][1] - per_seed[agent][0], abs=1e-5)
+
+
+def test_report_reads_several_directories_as_one(sweep, tmp_path):
+    """Two sweeps that split the runs (here: by seed) give the report of the whole; overlapping ones are refused."""
+    parts = {s: tmp_path / f"part{s}" for s in (0, 1)}
+    for run in sweep.glob("*/*/seed*"):
+        seed = int(run.name[len("seed"):])
+        shutil.copytree(run, parts[seed] / run.relative_to(sweep))
+    whole, split = tmp_path / "whole", tmp_path / "split"
+    assert cli_main(["report", str(sweep), "--out", str(whole), "--no-plots", "--bootstrap-reps", "50"]) == 0
+    assert cli_main(["report", str(parts[0]), str(parts[1]), "--out", str(split), "--no-plots",
+                     "--bootstrap-reps", "50"]) == 0
+    assert (split / "auc.csv").read_text() == (whole / "auc.csv").read_text()
+    assert (split / "safety.csv").read_text() == (whole / "safety.csv").read_text()
+    with pytest.raises(ValueError, match="RLLG/PointCircle-v0 sac seed 0 is in two places"):
+        report.write_report([sweep, parts[0]], out=tmp_path / "overlap", plots=False)
+    with pytest.raises(SystemExit) as stop:  # argparse's one-line error, not a traceback
+        cli_main(["report", str(sweep), str(tmp_path / "nowhere")])
+    assert stop.value.code == 2
 
 
 def test_report_matches_a_hand_computation(sweep, tmp_path):
