@@ -236,6 +236,38 @@ def test_report_reads_several_directories_as_one(sweep, tmp_path):
     assert stop.value.code == 2
 
 
+def test_heldout_runs_names_the_grid_winner_missing_its_held_out_seeds(sweep, tmp_path, capsys):
+    """A grid run on the selection seed only: its winner gets the command that runs it on the
+    held-out seed, and that command's run lands where the report finds it."""
+    import runpy
+
+    grid = tmp_path / "grid"
+    code = cli_main(["bench", "--agent", "sag", "--task", TASK, "--grid", "hidden=16-16", "--seeds", "0",
+                     "--out", str(grid), "--workers", "0"] + TINY)
+    assert code == 0
+    metrics = grid / "RLLG_PointCircle-v0/sag__hidden=16-16/seed0/metrics.csv"
+    rows = _rows(metrics.parent)
+    for r in rows:  # make it the winner on seed 0 by a margin no tiny run reaches
+        r["eval_return"] = str(float(r["eval_return"]) + 1e6)
+    with open(metrics, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    script = runpy.run_path(str(Path(TESTS).parent / "benchmarks" / "heldout_runs.py"))
+    capsys.readouterr()  # the bench's own lines
+    assert script["main"]([str(sweep), str(grid), "--select-seeds", "0", "--heldout", "1", "--out", str(grid)]) == 0
+    (line,) = capsys.readouterr().out.strip().splitlines()  # SAC's one configuration has seed 1 already
+    assert line == (f"rllg bench --agent sag --task {TASK} --grid hidden=16-16 --seeds 1 --epochs 2 "
+                    f"--steps-per-epoch 200 --eval-episodes 1 --start-steps 100 --out {grid}")
+    assert cli_main(line.split()[1:] + ["--no-compile", "--workers", "0"]) == 0
+    assert (grid / "RLLG_PointCircle-v0/sag__hidden=16-16/seed1/summary.json").exists()
+    capsys.readouterr()
+    assert script["main"]([str(sweep), str(grid), "--select-seeds", "0", "--heldout", "1", "--out", str(grid)]) == 0
+    assert capsys.readouterr().out.strip() == "every chosen configuration has its held-out seeds"
+    assert script["main"]([str(sweep), "--select-seeds", "0-1", "--heldout", "1", "--out", str(grid)]) == 2
+    assert "seeds [1] are both selection and held-out seeds" in capsys.readouterr().err
+
+
 def test_report_matches_a_hand_computation(sweep, tmp_path):
     out = tmp_path / "report"
     assert cli_main(["report", str(sweep), "--out", str(out), "--bootstrap-reps", "200"]) == 0
