@@ -38,6 +38,7 @@ import numpy as np
 import rllg_envs
 from rllg_envs.episodes import run_episodes
 from rllg_envs.rollouts import run_policy
+from rllg_envs._errors import did_you_mean
 from rllg_envs.scores import REFERENCE_SCORES
 
 EPISODES, SEED = 20, 0
@@ -139,6 +140,8 @@ def sac_from_sweep(task: str, sweep_dir: str, epoch: int | None = None) -> None:
     trainer's seeds), not the 20 reference seeds."""
     import csv
 
+    if task not in rllg_envs.TASKS:
+        sys.exit(f"unknown task {task!r};{did_you_mean(task, rllg_envs.TASKS)} known: {sorted(rllg_envs.TASKS)}")
     runs = sorted((Path(sweep_dir) / task.replace("/", "_") / "sac").glob("seed*/metrics.csv"))
     if not runs:
         sys.exit(f"{sweep_dir}: no {task.replace('/', '_')}/sac/seed*/metrics.csv (plain SAC runs of {task})")

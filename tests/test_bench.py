@@ -266,6 +266,8 @@ def test_heldout_runs_names_the_grid_winner_missing_its_held_out_seeds(sweep, tm
     assert capsys.readouterr().out.strip() == "every chosen configuration has its held-out seeds"
     assert script["main"]([str(sweep), "--select-seeds", "0-1", "--heldout", "1", "--out", str(grid)]) == 2
     assert "seeds [1] are both selection and held-out seeds" in capsys.readouterr().err
+    assert script["main"]([str(tmp_path / "nowhere"), "--select-seeds", "0", "--heldout", "1", "--out", str(grid)]) == 2
+    assert "nowhere is not a directory" in capsys.readouterr().err
 
 
 def test_report_matches_a_hand_computation(sweep, tmp_path):

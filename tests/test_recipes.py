@@ -136,5 +136,7 @@ def test_sac_from_sweep_pools_the_seeds_evaluations_and_decide_keeps_the_largest
     assert r["sac"] is None and r["sac_note"].count(": 100.0 ± ") == 3 and "did not learn" in r["sac_note"]
     with pytest.raises(SystemExit, match="epoch 3 not reached by every seed"):
         script["main"](["--scores", str(scores), "sac-from-sweep", task, str(sweep), "3"])
+    with pytest.raises(SystemExit, match="unknown task 'RLLG/PointMas-v0'; did you mean 'RLLG/PointMass-v0'"):
+        script["main"](["--scores", str(scores), "sac-from-sweep", "RLLG/PointMas-v0", str(sweep)])
     with pytest.raises(SystemExit, match="no RLLG_PointMass-v0/sac/seed"):
         script["main"](["--scores", str(scores), "sac-from-sweep", "RLLG/PointMass-v0", str(sweep)])
