@@ -130,7 +130,7 @@ def _bench(args) -> int:
 def _report(args) -> int:
     from rllg_envs.baselines import report
 
-    result = report.write_report(args.dir if len(args.dir) > 1 else args.dir[0], out=args.out, smoothing=args.smoothing, bootstrap_reps=args.bootstrap_reps,
+    result = report.write_report(args.dir, out=args.out, smoothing=args.smoothing, bootstrap_reps=args.bootstrap_reps,
                                  plots=not args.no_plots, seeds=parse_seeds(args.seeds) if args.seeds else None,
                                  select_seeds=parse_seeds(args.select_seeds) if args.select_seeds else None)
     print(result.summary())

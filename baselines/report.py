@@ -186,9 +186,17 @@ def load_runs(root) -> tuple[list[Run], list[Path]]:
     return runs, incomplete
 
 
-def _check_no_duplicate_runs(runs: list[Run]) -> None:
-    """One run per task, configuration and seed: the same one in two directories would be
-    counted twice (two sweeps read together must not overlap)."""
+def load_dirs(roots) -> tuple[list[Run], list[Path]]:
+    """:func:`load_runs` of several sweep directories read as one.  One run per task,
+    configuration and seed: the same one in two directories would be counted twice, so
+    overlapping directories are an error."""
+    runs, incomplete = [], []
+    for root in map(Path, roots):
+        if not root.is_dir():
+            raise ValueError(f"{root} is not a directory")
+        found, unfinished = load_runs(root)
+        runs += found
+        incomplete += unfinished
     seen: dict[tuple, Path] = {}
     for r in runs:
         key = (r.task, r.config_id, r.seed)
@@ -196,6 +204,7 @@ def _check_no_duplicate_runs(runs: list[Run]) -> None:
             raise ValueError(f"{r.task} {r.config_id} seed {r.seed} is in two places: {seen[key]} and {r.dir}; "
                              "read directories that do not overlap")
         seen[key] = r.dir
+    return runs, incomplete
 
 
 def group(runs: list[Run], notes: list[str]) -> list[Config]:
@@ -616,18 +625,10 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     (e.g. ``[0, 1, 2]``): choose each agent's configuration on these seeds only; the tables
     then report the choice on all seeds, and ``heldout.md`` how it fares on the others."""
     roots = [Path(r) for r in (root if isinstance(root, (list, tuple)) else [root])]
-    for r in roots:
-        if not r.is_dir():
-            raise ValueError(f"{r} is not a directory")
+    runs, incomplete = load_dirs(roots)
     root = roots[0] if len(roots) == 1 else ", ".join(map(str, roots))  # for the messages and the title
     out = Path(out) if out else roots[0] / "report"
     notes: list[str] = []
-    runs, incomplete = [], []
-    for r in roots:
-        found, unfinished = load_runs(r)
-        runs += found
-        incomplete += unfinished
-    _check_no_duplicate_runs(runs)
     if seeds is not None:
         kept = [r for r in runs if r.seed in set(seeds)]
         if len(kept) < len(runs):

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
-from pathlib import Path
 
 from rllg_envs.baselines import report
 from rllg_envs.baselines.names import parse_seeds
@@ -30,13 +29,9 @@ def _grid_value(value) -> str:
 
 def commands(roots: list[str], select_seeds: list[int], heldout: list[int], out: str) -> list[str]:
     notes: list[str] = []
-    for root in roots:
-        if not Path(root).is_dir():
-            raise ValueError(f"{root} is not a directory")
-    runs = [r for root in roots for r in report.load_runs(root)[0]]
+    runs, _ = report.load_dirs(roots)
     if not runs:
         raise ValueError(f"no complete run below {', '.join(map(str, roots))}")
-    report._check_no_duplicate_runs(runs)
     configs = report.group(runs, notes)
     _, best = report.score(configs, notes, select_seeds)
     lines = []

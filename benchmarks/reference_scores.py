@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import sys
 import tempfile
 import time
@@ -206,7 +207,11 @@ def _measurements(row: dict) -> list[dict]:
     """A task's SAC measurements; a file from before ``sac_measurements`` had one, ``sac_measured``."""
     if "sac_measured" in row and "sac_measurements" not in row:
         legacy = dict(row["sac_measured"])
-        legacy.setdefault("env_steps", int(legacy["budget"].split("SAC after ")[1].split("k")[0]) * 1000)
+        if "env_steps" not in legacy:  # "SAC after 30k env steps, seed 0" or "... after 100000 env steps (...)"
+            steps = re.match(r"SAC after (\d+)(k?) env steps", legacy["budget"])
+            if steps is None:
+                raise ValueError(f"{SCORES}: cannot read the env steps of {legacy['budget']!r}; add 'env_steps'")
+            legacy["env_steps"] = int(steps[1]) * (1000 if steps[2] else 1)
         return [legacy]
     return list(row.get("sac_measurements", []))
 

@@ -140,3 +140,21 @@ def test_sac_from_sweep_pools_the_seeds_evaluations_and_decide_keeps_the_largest
         script["main"](["--scores", str(scores), "sac-from-sweep", "RLLG/PointMas-v0", str(sweep)])
     with pytest.raises(SystemExit, match="no RLLG_PointMass-v0/sac/seed"):
         script["main"](["--scores", str(scores), "sac-from-sweep", "RLLG/PointMass-v0", str(sweep)])
+
+
+def test_decide_reads_a_file_from_before_sac_measurements(tmp_path):
+    """A file written before ``sac_measurements`` had one ``sac_measured``; decide keeps it as the first measurement."""
+    task = "RLLG/SafeCartpole-v0"
+    data = json.loads(REFERENCE_SCORES.read_text())
+    row = data["tasks"][task]
+    for key in ("sac", "sac_measurements", "sac_note"):
+        row.pop(key, None)
+    row["sac_measured"] = {"mean": 500.0, "std": 1.0, "episodes": 20, "seeds": "0..19", "violations": 0,
+                           "budget": "SAC after 100000 env steps (100 epochs), seed 4: the last checkpoint of x"}
+    scores = tmp_path / "scores.json"
+    scores.write_text(json.dumps(data))
+    script = runpy.run_path(str(ROOT / "benchmarks" / "reference_scores.py"))
+    script["main"](["--scores", str(scores), "decide"])
+    row = json.loads(scores.read_text())["tasks"][task]
+    assert "sac_measured" not in row and [m["env_steps"] for m in row["sac_measurements"]] == [100000]
+    assert row["sac"]["mean"] == 500.0
