@@ -180,7 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--report", action="store_true", help="write the report (rllg report OUT) at the end")
     p.set_defaults(func=_bench)
 
-    p = sub.add_parser("report", help="normalised AUC, IQM, safety tables and learning curves of a sweep directory")
+    p = sub.add_parser("report", help="normalised AUC, IQM, safety tables and learning curves of sweep directories")
     p.add_argument("dir", nargs="+", help="sweep directories, read as one (runs are found below each by their "
                    "summary.json; the same run in two of them is an error)")
     p.add_argument("--out", help="where to write the report (default: the first DIR/report)")

@@ -618,7 +618,8 @@ def _steps_per_epoch(c: Config) -> int:
 # --------------------------------------------------------------------------- entry point
 def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2000, plots: bool = True,
                  seeds=None, select_seeds=None) -> Report:
-    """Write every table and plot of the sweep under ``root``; returns what was written.
+    """Write every table and plot of the sweep under ``root`` (a directory, or a list of them read
+    as one: :func:`load_dirs`); returns what was written.
 
     ``seeds`` (e.g. ``[0, 1]``): only the runs of these seeds (the others are left out and
     said so), e.g. the seeds every agent has so far, or held-out seeds.  ``select_seeds``
