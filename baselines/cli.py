@@ -182,7 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="normalised AUC, IQM, safety tables and learning curves of sweep directories")
     p.add_argument("dir", nargs="+", help="sweep directories, read as one (runs are found below each by their "
-                   "summary.json; the same run in two of them is an error)")
+                   "summary.json; the same run in two of them is an error; two names of one configuration are one, "
+                   "the later directory's runs used where both have a seed)")
     p.add_argument("--out", help="where to write the report (default: the first DIR/report)")
     p.add_argument("--smoothing", type=float, default=0.9, help="exponential smoothing weight of the plots (default 0.9)")
     p.add_argument("--bootstrap-reps", type=int, default=2000, help="rliable stratified bootstrap repetitions")

@@ -2,7 +2,7 @@
 
 Reads every complete run below each ``DIR`` (several: e.g. a sweep of defaults and a sweep
 of the authors' grids, read as one; a run of the same task, configuration and seed in two
-of them is an error) — a sweep's (``summary.json`` beside its
+of them is an error; two names of one configuration are read as one, :func:`load_dirs`) — a sweep's (``summary.json`` beside its
 ``spec.json`` and ``metrics.csv``) or ``rllg train``'s (``config.json`` and a
 ``metrics.csv`` with all its epochs); runs still in progress are counted and left out — and
 writes, in ``DIR/report`` unless told otherwise:
@@ -40,7 +40,7 @@ import json
 import math
 import re
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +72,7 @@ class Run:
     start_steps: int = 0  # uniform random actions before this many steps (warm-up)
     eval_episodes: int = 5
     steps_per_epoch: int = 1000
+    identity: str | None = None  # its effective hyper-parameters (:func:`effective_config`), where known
 
     @property
     def in_warmup(self) -> bool:
@@ -156,6 +157,42 @@ def _metrics_rows(d: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+#: ``TrainConfig`` fields that say how a run ran, not what it trains.
+_RUN_FIELDS = frozenset({"seed", "epochs", "out", "progress", "compile"})
+#: Fields whose ``None`` means the task's default (``config.json``'s ``defaults`` holds it).
+_TASK_DEFAULTED = ("hidden", "replay_size", "phi", "jsrl_stages", "jsrl_tolerance", "residual_scale")
+#: Fields that act only through the β schedule, which ``config.json`` holds resolved.
+_SCHEDULE_FIELDS = frozenset({"beta", "delta", "schedule_period"})
+
+
+def effective_config(config: dict) -> str | None:
+    """What a reference agent's run trains, from its ``config.json``: every field of its
+    ``TrainConfig`` but the run's own (seed, budget, folder, compile), each default resolved
+    to the task's value and β's fields to the schedule they make.  Two runs with the same
+    string train the same configuration, whatever their folder names say: ``pig`` and
+    ``pig__beta=1.0_delta=0.8`` on a task whose defaults are β₀ = 1, δ = 0.8.  ``None`` where
+    ``config.json`` does not say (a third-party agent, an older layout): such a run is only
+    ever the configuration its folder names."""
+    train, defaults = config.get("train"), config.get("defaults")
+    if not isinstance(train, dict) or not isinstance(defaults, dict) or "schedule" not in config:
+        return None
+    effective = {k: v for k, v in train.items() if k not in _RUN_FIELDS | _SCHEDULE_FIELDS}
+    for k in _TASK_DEFAULTED:
+        if effective.get(k) is None and k in defaults:
+            effective[k] = defaults[k]
+    effective["activations"] = [defaults.get("activation"), defaults.get("q_activation")]
+    effective["schedule"] = config["schedule"]
+    return json.dumps(effective, sort_keys=True, default=str)
+
+
+def _identity(d: Path) -> str | None:
+    path = d / "config.json"
+    try:
+        return effective_config(json.loads(path.read_text())) if path.exists() else None
+    except (json.JSONDecodeError, AttributeError):
+        return None
+
+
 def load_runs(root) -> tuple[list[Run], list[Path]]:
     """Complete runs below ``root`` and the directories of the incomplete ones."""
     root = Path(root)
@@ -169,7 +206,7 @@ def load_runs(root) -> tuple[list[Run], list[Path]]:
         p = spec["protocol"]
         runs.append(Run(spec["task"], spec["agent"], Path(spec["run_id"]).parent.name, spec["params"],
                         int(spec["seed"]), d, _metrics_rows(d), int(p.get("start_steps", 0)), int(p["eval_episodes"]),
-                        int(p["steps_per_epoch"])))
+                        int(p["steps_per_epoch"]), _identity(d)))
     for config_path in sorted(root.rglob("config.json")):  # runs of rllg train
         d = config_path.parent
         if (d / "spec.json").exists() or not (d / "metrics.csv").exists():
@@ -182,19 +219,25 @@ def load_runs(root) -> tuple[list[Run], list[Path]]:
         params = config.get("params", {})
         runs.append(Run(train["env"], train["agent"], config_id(train["agent"], params), params, int(train["seed"]), d,
                         rows[: int(config["epochs"])], int(train.get("start_steps", 0)), int(train["eval_episodes"]),
-                        int(train["steps_per_epoch"])))
+                        int(train["steps_per_epoch"]), effective_config(config)))
     return runs, incomplete
 
 
-def load_dirs(roots) -> tuple[list[Run], list[Path]]:
-    """:func:`load_runs` of several sweep directories read as one.  One run per task,
-    configuration and seed: the same one in two directories would be counted twice, so
-    overlapping directories are an error."""
-    runs, incomplete = [], []
-    for root in map(Path, roots):
+def load_dirs(roots, notes: list[str] | None = None) -> tuple[list[Run], list[Path]]:
+    """:func:`load_runs` of several sweep directories read as one.
+
+    One run per task, configuration and seed: the same run id in two directories would be
+    counted twice, so overlapping directories are an error.  Two names of one configuration
+    (equal :func:`effective_config`, e.g. a grid that contains the defaults, beside a sweep
+    of the defaults) are read as one configuration under the later directory's name; where
+    both hold a seed, the later directory's run is used and the other is set aside.  Each
+    such merge is said in ``notes``."""
+    runs, incomplete, origin = [], [], {}
+    for index, root in enumerate(map(Path, roots)):
         if not root.is_dir():
             raise ValueError(f"{root} is not a directory")
         found, unfinished = load_runs(root)
+        origin.update({id(r): index for r in found})
         runs += found
         incomplete += unfinished
     seen: dict[tuple, Path] = {}
@@ -204,7 +247,39 @@ def load_dirs(roots) -> tuple[list[Run], list[Path]]:
             raise ValueError(f"{r.task} {r.config_id} seed {r.seed} is in two places: {seen[key]} and {r.dir}; "
                              "read directories that do not overlap")
         seen[key] = r.dir
-    return runs, incomplete
+    return _merge_names(runs, origin, notes if notes is not None else []), incomplete
+
+
+def _merge_names(runs: list[Run], origin: dict[int, int], notes: list[str]) -> list[Run]:
+    """One configuration per effective configuration (:func:`load_dirs`)."""
+    by: dict[tuple, list[Run]] = {}
+    for r in runs:
+        if r.identity is not None:
+            by.setdefault((r.task, r.agent, r.identity), []).append(r)
+    dropped: set[int] = set()
+    renamed: dict[int, Run] = {}
+    for (task, _, _), same in by.items():
+        names = sorted({r.config_id for r in same})
+        if len(names) < 2:
+            continue
+        # Later directory first; within one, the name that spells its values out.
+        rank = sorted(same, key=lambda r: (origin[id(r)], len(r.params), r.config_id), reverse=True)
+        name, params = rank[0].config_id, rank[0].params
+        kept: dict[int, Run] = {}
+        for r in rank:
+            if r.seed in kept:
+                dropped.add(id(r))
+            else:
+                kept[r.seed] = r
+        for r in kept.values():
+            renamed[id(r)] = replace(r, config_id=name, params=params)
+        set_aside = sorted((r for r in same if id(r) in dropped), key=lambda r: r.seed)
+        notes.append(f"{task}: {' and '.join(names)} are one configuration (the same effective hyper-parameters), "
+                     f"read as one, {name}" + (
+                         f"; seed(s) {', '.join(str(r.seed) for r in set_aside)} ran under both names: the runs of "
+                         f"{', '.join(sorted({str(kept[r.seed].dir.parent) for r in set_aside}))} are used, those of "
+                         f"{', '.join(sorted({str(r.dir.parent) for r in set_aside}))} set aside" if set_aside else ""))
+    return [renamed.get(id(r), r) for r in runs if id(r) not in dropped]
 
 
 def group(runs: list[Run], notes: list[str]) -> list[Config]:
@@ -626,10 +701,10 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     (e.g. ``[0, 1, 2]``): choose each agent's configuration on these seeds only; the tables
     then report the choice on all seeds, and ``heldout.md`` how it fares on the others."""
     roots = [Path(r) for r in (root if isinstance(root, (list, tuple)) else [root])]
-    runs, incomplete = load_dirs(roots)
+    notes: list[str] = []
+    runs, incomplete = load_dirs(roots, notes)
     root = roots[0] if len(roots) == 1 else ", ".join(map(str, roots))  # for the messages and the title
     out = Path(out) if out else roots[0] / "report"
-    notes: list[str] = []
     if seeds is not None:
         kept = [r for r in runs if r.seed in set(seeds)]
         if len(kept) < len(runs):

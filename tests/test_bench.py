@@ -236,6 +236,50 @@ def test_report_reads_several_directories_as_one(sweep, tmp_path):
     assert stop.value.code == 2
 
 
+def test_effective_config_sees_a_default_spelt_out():
+    """The committed runs: the grid's β₀ = 1, δ = 0.8 point is Ball-in-Cup's default PIG."""
+    root = Path(TESTS).parent / "results"
+
+    def identity(run):
+        return report.effective_config(json.loads((root / run / "config.json").read_text()))
+
+    default = identity("reference-100/RLLG_BallInCup-v0/pig/seed0")
+    assert default is not None
+    assert identity("grid-100/RLLG_BallInCup-v0/pig__beta=1.0_delta=0.8/seed0") == default
+    assert identity("reference-100/RLLG_BallInCup-v0/pig/seed1") == default  # the seed is not part of it
+    assert identity("grid-100/RLLG_BallInCup-v0/pig__beta=2.0_delta=0.8/seed0") != default
+    assert identity("grid-100/RLLG_BallInCup-v0/pig__beta=1.0_delta=0.9/seed0") != default
+    assert identity("reference-100/RLLG_PointMass-v0/pig/seed0") != default  # another task's defaults
+    assert report.effective_config({"protocol": {"agent": "sb3:sac"}}) is None  # a third-party run
+
+
+def test_two_names_of_one_configuration_are_read_as_one(sweep, tmp_path, capsys):
+    """A grid that spells out the defaults (Point-Circle's hidden = 64-64), beside the sweep of
+    the defaults: one configuration, the later directory's runs where both have a seed."""
+    import runpy
+
+    twin = tmp_path / "twin"
+    assert cli_main(["bench", "--agent", "sag", "--task", TASK, "--grid", "hidden=64-64", "--seeds", "0",
+                     "--out", str(twin), "--workers", "0"] + TINY) == 0
+    got = report.write_report([sweep, twin], out=tmp_path / "r1", plots=False, bootstrap_reps=50)
+    (sag,) = [c for c in got.configs if c.agent == "sag"]
+    assert (sag.config_id, sag.seeds) == ("sag__hidden=64-64", [0, 1])
+    assert [r.dir.parent.parent.parent for r in sag.runs] == [twin, sweep]
+    assert sag.curves[0].tolist() == _returns(twin / "RLLG_PointCircle-v0/sag__hidden=64-64/seed0")
+    (note,) = [n for n in got.notes if "one configuration" in n]
+    assert note.startswith(f"{TASK}: sag and sag__hidden=64-64 are one configuration") and "seed(s) 0 ran under both" in note
+    assert "## Notes" in (tmp_path / "r1" / "report.md").read_text()
+    # The other order: the sweep's name and runs.
+    got = report.write_report([twin, sweep], out=tmp_path / "r2", plots=False, bootstrap_reps=50)
+    (sag,) = [c for c in got.configs if c.agent == "sag"]
+    assert (sag.config_id, [r.dir.parent.parent.parent for r in sag.runs]) == ("sag", [sweep, sweep])
+    # Its held-out seed is there already: nothing to run.
+    script = runpy.run_path(str(Path(TESTS).parent / "benchmarks" / "heldout_runs.py"))
+    capsys.readouterr()
+    assert script["main"]([str(sweep), str(twin), "--select-seeds", "0", "--heldout", "1", "--out", str(twin)]) == 0
+    assert capsys.readouterr().out.strip() == "every chosen configuration has its held-out seeds"
+
+
 def test_heldout_runs_names_the_grid_winner_missing_its_held_out_seeds(sweep, tmp_path, capsys):
     """A grid run on the selection seed only: its winner gets the command that runs it on the
     held-out seed, and that command's run lands where the report finds it."""
