@@ -563,7 +563,7 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
           f"intervals ({reps} repetitions), each agent's best configuration.\n\n")
     md += _markdown(["scope", "agent", "IQM [95 % CI]", "mean [95 % CI]", "runs per task"], rows)
     files = [out / "rliable.md", out / "rliable.csv"]
-    improvement, poi_md = _improvement(out, best, tasks, reps, rly, rmetrics, files)
+    improvement, poi_md = _improvement(out, best, tasks, reps, rly, rmetrics, files, notes)
     md += poi_md + _performance_profiles(out, best, tasks, agents, reps, rly, files, notes)
     (out / "rliable.md").write_text(md)
     _write_csv(out / "rliable.csv", ["scope", "agent", "runs_per_task", "tasks", "iqm", "iqm_low", "iqm_high", "mean",
@@ -571,15 +571,26 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
     return md, files, {"iqm": overall, "improvement": improvement}
 
 
-def _improvement(out, best, tasks, reps, rly, rmetrics, files) -> tuple[dict, str]:
+def _improvement(out, best, tasks, reps, rly, rmetrics, files, notes) -> tuple[dict, str]:
     """P(X > Y) (rliable: the probability that a run of X beats one of Y on a task,
-    averaged over the tasks both have), with 95 % stratified-bootstrap intervals."""
+    averaged over the tasks both have), with 95 % stratified-bootstrap intervals.
+
+    rliable takes one (runs, tasks) matrix per agent: where an agent's chosen configurations
+    have different numbers of seeds on different tasks (a grid still running), the first
+    runs of each, as many as the fewest, as in the aggregates' table; a note says so."""
     result, rows = {}, []
     for a, b in IMPROVEMENT_PAIRS:
         ts = [t for t in tasks if (t, a) in best and (t, b) in best]
         if not ts:
             continue
-        pair = [np.stack([best[(t, a)].auc for t in ts], axis=1), np.stack([best[(t, b)].auc for t in ts], axis=1)]
+        pair = []
+        for agent in (a, b):
+            counts = [len(best[(t, agent)].auc) for t in ts]
+            n = min(counts)
+            if n < max(counts):
+                notes.append(f"P({agent_name(a)} > {agent_name(b)}): {agent_name(agent)}'s chosen configurations have "
+                             f"{min(counts)}–{max(counts)} runs per task; the first {n} of each are used")
+            pair.append(np.stack([best[(t, agent)].auc[:n] for t in ts], axis=1))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             point, ci = rly.get_interval_estimates({"pair": pair}, rmetrics.probability_of_improvement, reps=reps,

@@ -105,6 +105,28 @@ def test_choice_on_selection_seeds_and_the_held_out_shift(tmp_path):
     assert notes == ["T PIG: chosen on seeds [0] only, the selection seeds all 2 configurations have"]
 
 
+def test_probability_of_improvement_with_uneven_seed_counts(tmp_path):
+    """A grid still running: PAG's chosen configuration has one seed on one task and five on
+    the other.  rliable needs one (runs, tasks) matrix per agent: the first run of each task,
+    and a note (it raised "all input arrays must have the same shape")."""
+    pytest.importorskip("rliable")
+
+    def chosen(task, agent, aucs):
+        runs = [report.Run(task, agent, agent, {}, s, Path("."), []) for s in range(len(aucs))]
+        return report.Config(task, agent, agent, {}, runs, np.zeros((len(aucs), 1)), np.array(aucs, float))
+
+    best = {("RLLG/BallInCup-v0", "pag"): chosen("RLLG/BallInCup-v0", "pag", [0.9]),
+            ("RLLG/BallInCup-v0", "sag"): chosen("RLLG/BallInCup-v0", "sag", [0.2, 0.3, 0.1, 0.2, 0.4]),
+            ("RLLG/PointMass-v0", "pag"): chosen("RLLG/PointMass-v0", "pag", [0.0, 0.8, 0.8, 0.8, 0.8]),
+            ("RLLG/PointMass-v0", "sag"): chosen("RLLG/PointMass-v0", "sag", [0.5, 0.5, 0.5, 0.5, 0.5])}
+    notes = []
+    _, _, intervals = report.rliable_tables(tmp_path, list(best.values()), best, 50, notes)
+    p, low, high, tasks = intervals["improvement"][("pag", "sag")]
+    # Ball-in-Cup: PAG's one run beats each of SAG's; Point-Mass: PAG's first run (0.0) loses to each.
+    assert (p, low, high, len(tasks)) == (0.5, 0.5, 0.5, 2)
+    assert "P(PAG > SAG): PAG's chosen configurations have 1–5 runs per task; the first 1 of each are used" in notes
+
+
 # --------------------------------------------------------------------------- the grid
 def test_grid_applies_each_key_to_the_agents_it_concerns():
     grid = bench.parse_grid(["phi=0.3,0.5", "delta=0.8,0.9", "hidden=32-32"])
