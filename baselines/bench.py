@@ -226,6 +226,34 @@ def _third_party_uses_guide(agent: str) -> bool:
 
 
 # --------------------------------------------------------------------------- one run
+def planned(spec: RunSpec, out) -> tuple[str, int]:
+    """What running ``spec`` into ``out`` would do, without doing it (``--dry-run``), and how
+    many of its epochs are there already:
+
+    * ``("complete", n)``: nothing, it has its epochs;
+    * ``("resume", k)``: continue from its checkpoint (``k`` epochs in ``metrics.csv``; a kill
+      between a row and its checkpoint may leave one more row than the checkpoint holds);
+    * ``("start", 0)``: train it from the start, also where rows are there without a
+      checkpoint (CSVs copied from another machine: the run begins again);
+    * ``("conflict", n)``: it would stop with an error (another protocol, or more epochs
+      than asked for)."""
+    d = Path(out) / spec.run_id
+    if (d / "spec.json").exists():
+        old = json.loads((d / "spec.json").read_text())["protocol"]
+        if any(old[k] != getattr(spec.protocol, k) for k in PROTOCOL_FIELDS):
+            return "conflict", 0
+    if (d / "summary.json").exists():
+        done = int(json.loads((d / "summary.json").read_text())["epochs"])
+        if done >= spec.epochs:
+            return ("complete" if done == spec.epochs else "conflict"), done
+    checkpoint = "checkpoint.pt" if spec.agent in AGENTS else "checkpoint.pkl"
+    if (d / checkpoint).exists() and (d / "metrics.csv").exists() and (d / "config.json").exists():
+        with open(d / "metrics.csv") as f:
+            rows = max(sum(1 for _ in f) - 1, 0)  # less the header
+        return "resume", min(rows, spec.epochs)
+    return "start", 0
+
+
 def run_one(spec_json: dict, out_root: str) -> dict:
     """Run, resume or skip one run; never raises for the run's own errors (returns status "failed").
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from pathlib import Path
 
 import rllg_envs
 from rllg_envs import UnknownGuideError, UnknownTaskError
@@ -88,6 +89,30 @@ def _resume_command(argv: list[str], out: str) -> str:
     return "rllg " + " ".join(shlex.quote(a) for a in argv)
 
 
+def _dry_run_listing(specs, out: str, bench) -> dict[str, int] | None:
+    """Print the runs; where ``out`` holds a sweep already, what each would do (complete,
+    resume, start, conflict) and the totals.  Returns {run id: epochs left}, or ``None``
+    where ``out`` does not exist yet (everything is left)."""
+    if not Path(out).is_dir():
+        for s in specs:
+            print(s.run_id)
+        print(f"{len(specs)} runs")
+        return None
+    states, left = {}, {}
+    for s in specs:
+        state, kept = bench.planned(s, out)
+        states.setdefault(state, []).append(kept)
+        left[s.run_id] = 0 if state in ("complete", "conflict") else s.epochs - kept
+        what = {"complete": "complete", "start": "starts", "conflict": "conflict: would stop with an error",
+                "resume": f"resumes after {kept} of {s.epochs} epochs"}[state]
+        print(f"{s.run_id}: {what}")
+    counts = ", ".join(f"{len(states[k])} {label}" for k, label in (
+        ("complete", "complete"), ("resume", "to resume"), ("start", "to start"), ("conflict", "in conflict"))
+        if k in states)
+    print(f"{len(specs)} runs in {out}: {counts}")
+    return left
+
+
 def _bench(args) -> int:
     _need_torch("bench")
     from rllg_envs.baselines import bench
@@ -108,13 +133,11 @@ def _bench(args) -> int:
     bench.check_guides(specs)
     bench.validate(specs)  # every run's settings, before any folder is made
     if args.dry_run:
-        for s in specs:
-            print(s.run_id)
-        print(f"{len(specs)} runs")
+        epochs_left = _dry_run_listing(specs, args.out, bench)
         if args.preset:
             from rllg_envs.baselines import presets
 
-            print(presets.cost_text(specs, presets.load_epoch_seconds()))
+            print(presets.cost_text(specs, presets.load_epoch_seconds(), epochs_left))
         return 0
     print(f"{len(specs)} runs into {args.out} ({args.backend} backend)", flush=True)
     results = bench.run_sweep(specs, args.out, backend=args.backend, workers=args.workers, address=args.address,

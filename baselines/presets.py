@@ -68,11 +68,14 @@ def load_epoch_seconds(path: Path = EPOCH_SECONDS) -> dict:
     return json.loads(Path(path).read_text())
 
 
-def cost(specs: list[RunSpec], measured: dict) -> tuple[float, dict, list[str]]:
+def cost(specs: list[RunSpec], measured: dict, epochs_left: dict[str, int] | None = None
+         ) -> tuple[float, dict, list[str]]:
     """(core-hours, core-hours per (task, agent), what was not measured) of ``specs``.
 
     One run takes one core (one torch thread); its epochs × the measured seconds per epoch
     of its task and agent on the 2-core development machine (``measured["seconds"]``).
+    ``epochs_left`` ({run id: epochs}): count only those of each run (what a resumed sweep
+    still has to train), instead of all of them.
     """
     seconds = measured["seconds"]
     per: dict[tuple[str, str], float] = {}
@@ -82,16 +85,23 @@ def cost(specs: list[RunSpec], measured: dict) -> tuple[float, dict, list[str]]:
         if secs is None:
             missing.add(f"{s.agent} on {s.task}")
             continue
-        per[(s.task, s.agent)] = per.get((s.task, s.agent), 0.0) + s.epochs * secs / 3600
+        epochs = s.epochs if epochs_left is None else epochs_left[s.run_id]
+        per[(s.task, s.agent)] = per.get((s.task, s.agent), 0.0) + epochs * secs / 3600
     return sum(per.values()), per, sorted(missing)
 
 
-def cost_text(specs: list[RunSpec], measured: dict) -> str:
+def cost_text(specs: list[RunSpec], measured: dict, epochs_left: dict[str, int] | None = None) -> str:
+    """The dry run's cost lines; with ``epochs_left`` (a sweep under way), per task and agent
+    what is left, and the whole sweep's cost beside it."""
     total, per, missing = cost(specs, measured)
     lines = [f"{len(specs)} runs, {sum(s.epochs for s in specs):,} epochs of {specs[0].protocol.steps_per_epoch} steps"
              if specs else "0 runs",
              f"estimated cost: {total:,.0f} core-hours (one core per run; seconds per epoch measured on "
              f"{measured['machine']}, {measured['source']})"]
+    if epochs_left is not None:
+        left, per, _ = cost(specs, measured, epochs_left)
+        lines.append(f"left to run: {sum(epochs_left.values()):,} epochs, about {left:,.1f} core-hours "
+                     "(per task and agent below)")
     for (task, agent), hours in sorted(per.items()):
         lines.append(f"  {task} {agent}: {hours:,.1f} core-hours")
     if missing:

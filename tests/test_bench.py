@@ -258,6 +258,34 @@ def test_report_reads_several_directories_as_one(sweep, tmp_path):
     assert stop.value.code == 2
 
 
+def test_dry_run_of_a_sweep_under_way_says_what_each_run_would_do(sweep, tmp_path, capsys):
+    """--dry-run on a sweep's own --out: complete, resume (a checkpoint), start (rows without
+    one, as on a fresh clone of committed CSVs), conflict; and it changes nothing there."""
+    copy = tmp_path / "bench"
+    shutil.copytree(sweep, copy)
+    (copy / "RLLG_PointCircle-v0/sag/seed1/checkpoint.pt").unlink()
+    before = sorted(p for p in copy.rglob("*"))
+    argv = ["bench", "--agent", "sac", "--agent", "sag", "--task", TASK, "--seeds", "0,1", "--out", str(copy),
+            "--dry-run"]
+    capsys.readouterr()
+    assert cli_main(argv + TINY) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-1] == f"4 runs in {copy}: 4 complete"
+    more = [a if a != "2" else "3" for a in TINY]  # --epochs 3: extend
+    assert cli_main(argv + more) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert "RLLG_PointCircle-v0/sac/seed0: resumes after 2 of 3 epochs" in lines
+    assert "RLLG_PointCircle-v0/sag/seed1: starts" in lines  # its checkpoint is gone
+    assert lines[-1] == f"4 runs in {copy}: 3 to resume, 1 to start"
+    other = [a if a != "1" else "2" for a in TINY]  # --eval-episodes 2: another protocol
+    assert cli_main(argv + other) == 0
+    assert capsys.readouterr().out.strip().splitlines()[-1] == f"4 runs in {copy}: 4 in conflict"
+    assert sorted(p for p in copy.rglob("*")) == before
+    assert cli_main(argv[:-3] + ["--out", str(tmp_path / "new"), "--dry-run"] + TINY) == 0  # nothing there yet
+    assert capsys.readouterr().out.strip().splitlines()[-1] == "4 runs"
+    assert not (tmp_path / "new").exists()
+
+
 def test_effective_config_sees_a_default_spelt_out():
     """The committed runs: the grid's β₀ = 1, δ = 0.8 point is Ball-in-Cup's default PIG."""
     root = Path(TESTS).parent / "results"

@@ -45,6 +45,25 @@ def test_paper_preset_dry_run_prints_its_cost(tmp_path, capsys):
         cli_main(["bench", "--preset", "paper", "--agent", "jsrl", "--dry-run", "--out", str(tmp_path / "p")])
 
 
+def test_paper_preset_dry_run_of_a_sweep_under_way_prices_what_is_left(tmp_path, capsys):
+    """One run complete: the cost left is the whole cost less that run's."""
+    out = tmp_path / "paper"
+    done = next(s for s in presets.paper_specs() if s.agent == "sac" and s.task == "RLLG/BallInCup-v0")
+    d = out / done.run_id
+    d.mkdir(parents=True)
+    (d / "spec.json").write_text(json.dumps(done.to_json()))
+    (d / "summary.json").write_text(json.dumps({"epochs": done.epochs, "status": "complete"}))
+    assert cli_main(["bench", "--preset", "paper", "--dry-run", "--out", str(out)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert f"{done.run_id}: complete" in lines and f"510 runs in {out}: 1 complete, 509 to start" in lines
+    measured = presets.load_epoch_seconds()
+    total, _, _ = presets.cost(presets.paper_specs(), measured)
+    left = total - done.epochs * measured["seconds"]["RLLG/BallInCup-v0"]["sac"] / 3600
+    (line,) = [x for x in lines if x.startswith("left to run:")]
+    assert line == f"left to run: {sum(s.epochs for s in presets.paper_specs()) - done.epochs:,} epochs, " \
+                   f"about {left:,.1f} core-hours (per task and agent below)"
+
+
 def test_paper_preset_runs_on_local_ray_at_a_tiny_budget(tmp_path):
     ray = pytest.importorskip("ray", reason="the Ray backend needs ray (pip install 'rllg-envs[ray]')")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
