@@ -226,6 +226,15 @@ def _third_party_uses_guide(agent: str) -> bool:
 
 
 # --------------------------------------------------------------------------- one run
+def _protocol_diff(spec: RunSpec, run_dir: Path) -> dict:
+    """{field: (the run's, ours)} where ``run_dir`` holds a run of another protocol."""
+    spec_path = run_dir / "spec.json"
+    if not spec_path.exists():
+        return {}
+    old = json.loads(spec_path.read_text())["protocol"]
+    return {k: (old[k], getattr(spec.protocol, k)) for k in PROTOCOL_FIELDS if old[k] != getattr(spec.protocol, k)}
+
+
 def planned(spec: RunSpec, out) -> tuple[str, int]:
     """What running ``spec`` into ``out`` would do, without doing it (``--dry-run``), and how
     many of its epochs are there already:
@@ -238,10 +247,8 @@ def planned(spec: RunSpec, out) -> tuple[str, int]:
     * ``("conflict", n)``: it would stop with an error (another protocol, or more epochs
       than asked for)."""
     d = Path(out) / spec.run_id
-    if (d / "spec.json").exists():
-        old = json.loads((d / "spec.json").read_text())["protocol"]
-        if any(old[k] != getattr(spec.protocol, k) for k in PROTOCOL_FIELDS):
-            return "conflict", 0
+    if _protocol_diff(spec, d):
+        return "conflict", 0
     if (d / "summary.json").exists():
         done = int(json.loads((d / "summary.json").read_text())["epochs"])
         if done >= spec.epochs:
@@ -286,12 +293,9 @@ def _run(spec: RunSpec, run_dir: Path) -> str:
     torch.set_num_threads(1)
     summary_path = run_dir / "summary.json"
     spec_path = run_dir / "spec.json"
-    if spec_path.exists():
-        old = json.loads(spec_path.read_text())
-        diff = {k: (old["protocol"][k], getattr(spec.protocol, k)) for k in PROTOCOL_FIELDS
-                if old["protocol"][k] != getattr(spec.protocol, k)}
-        if diff:
-            raise ValueError(f"{run_dir} holds a run with another protocol {diff} (theirs, ours); use another --out")
+    diff = _protocol_diff(spec, run_dir)
+    if diff:
+        raise ValueError(f"{run_dir} holds a run with another protocol {diff} (theirs, ours); use another --out")
     if summary_path.exists():
         done = json.loads(summary_path.read_text())["epochs"]
         if done == spec.epochs:

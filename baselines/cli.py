@@ -89,7 +89,7 @@ def _resume_command(argv: list[str], out: str) -> str:
     return "rllg " + " ".join(shlex.quote(a) for a in argv)
 
 
-def _dry_run_listing(specs, out: str, bench) -> dict[str, int] | None:
+def _dry_run_listing(specs, out: str) -> dict[str, int] | None:
     """Print the runs; where ``out`` holds a sweep already, what each would do (complete,
     resume, start, conflict) and the totals.  Returns {run id: epochs left}, or ``None``
     where ``out`` does not exist yet (everything is left)."""
@@ -98,6 +98,8 @@ def _dry_run_listing(specs, out: str, bench) -> dict[str, int] | None:
             print(s.run_id)
         print(f"{len(specs)} runs")
         return None
+    from rllg_envs.baselines import bench
+
     states, left = {}, {}
     for s in specs:
         state, kept = bench.planned(s, out)
@@ -133,7 +135,7 @@ def _bench(args) -> int:
     bench.check_guides(specs)
     bench.validate(specs)  # every run's settings, before any folder is made
     if args.dry_run:
-        epochs_left = _dry_run_listing(specs, args.out, bench)
+        epochs_left = _dry_run_listing(specs, args.out)
         if args.preset:
             from rllg_envs.baselines import presets
 

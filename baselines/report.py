@@ -173,6 +173,8 @@ def effective_config(config: dict) -> str | None:
     ``pig__beta=1.0_delta=0.8`` on a task whose defaults are β₀ = 1, δ = 0.8.  ``None`` where
     ``config.json`` does not say (a third-party agent, an older layout): such a run is only
     ever the configuration its folder names."""
+    if not isinstance(config, dict):
+        return None
     train, defaults = config.get("train"), config.get("defaults")
     if not isinstance(train, dict) or not isinstance(defaults, dict) or "schedule" not in config:
         return None
@@ -187,10 +189,7 @@ def effective_config(config: dict) -> str | None:
 
 def _identity(d: Path) -> str | None:
     path = d / "config.json"
-    try:
-        return effective_config(json.loads(path.read_text())) if path.exists() else None
-    except (json.JSONDecodeError, AttributeError):
-        return None
+    return effective_config(json.loads(path.read_text())) if path.exists() else None
 
 
 def load_runs(root) -> tuple[list[Run], list[Path]]:
