@@ -139,11 +139,19 @@ class PAG(_Switching, _Scheduled, SAC):
         return params
 
     def perturbation(self, params, obs, guide_action, noise):
-        """ξ ∈ [−Φ, Φ] and its log-density."""
+        """ξ ∈ [−Φ, Φ] and the log-density of ξ/Φ.
+
+        The density is that of the unit-scale perturbation, as in the authors' code, so that
+        α_ξ's target entropy −|A| means the same for every Φ.  ξ's own density is lower by
+        |A|·log Φ, a constant that leaves the ξ loss's gradient unchanged, but tuned in ξ's
+        units the target is out of reach for Φ < 0.19 (a tanh-Gaussian in [−1, 1] has at
+        most 0.68 nats a dimension, so at most 0.68 + log Φ in [−Φ, Φ]) and α_ξ grows without
+        bound.
+        """
         out = nets.mlp(params, "xi", torch.cat([obs, guide_action], dim=-1), self.depth, self.act_fn)
         mean, log_std = nets.tanh_gaussian_head(out)
-        unit, logp = nets.sample_tanh_gaussian(mean, log_std, noise)
-        return self.phi * unit, logp - self.config.act_dim * math.log(self.phi)
+        unit, logp_unit = nets.sample_tanh_gaussian(mean, log_std, noise)
+        return self.phi * unit, logp_unit
 
     def next_action(self, params, batch, noise, hyper):
         action, entropy = SAC.next_action(self, params, batch, noise, hyper)

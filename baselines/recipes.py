@@ -258,6 +258,12 @@ def run(name: str, out: Path, write: bool = True, select_only: bool = False, epo
         if epochs < 1:
             raise ValueError(f"{name}: --epochs must be >= 1, got {epochs}")
         write = write and epochs >= recipe.epochs
+    if write and not ships_from_source():
+        # An installed package's files belong to pip (RECORD's hashes, often read-only):
+        # the chosen snapshot and its manifest entry stay in `out`.
+        print(f"{name}: {WEIGHTS_DIR} is inside an installed package, not a clone; the shipped weights are "
+              f"left alone and the chosen guide lands in {out} (run from a clone of rllg-envs to ship it)", flush=True)
+        write = False
     if select_only:  # re-run the selection on the snapshots of an earlier run
         snaps = {e: out / "snapshots" / f"epoch_{e:04d}.npz" for e in snapshot_epochs(name, epochs)}
         missing = [str(p) for p in snaps.values() if not p.exists()]
@@ -305,6 +311,9 @@ def run(name: str, out: Path, write: bool = True, select_only: bool = False, epo
         "selection": {"rule": recipe.rule, "snapshots": {str(e): q for e, q in scores.items()}},
         "quality": quality,
     }
+    shutil.copyfile(snaps[chosen], out / f"{name}.npz")
+    (out / "manifest_entry.json").write_text(json.dumps({f"{name}.npz": entry}, indent=2) + "\n")
+    print(f"{name}: the chosen guide is {out / (name + '.npz')}, its manifest entry {out / 'manifest_entry.json'}")
     if write:
         WEIGHTS_DIR.mkdir(exist_ok=True)
         shutil.copyfile(snaps[chosen], WEIGHTS_DIR / f"{name}.npz")
@@ -313,6 +322,11 @@ def run(name: str, out: Path, write: bool = True, select_only: bool = False, epo
         MANIFEST.write_text(json.dumps(dict(sorted(manifest.items())), indent=2) + "\n")
         print(f"wrote {WEIGHTS_DIR / (name + '.npz')} and its manifest entry")
     return entry
+
+
+def ships_from_source() -> bool:
+    """Whether the weights folder is a clone's ``guides/weights`` (the recipe may ship there)."""
+    return (WEIGHTS_DIR.parents[1] / "pyproject.toml").is_file()
 
 
 def _variant_kwargs(recipe: Recipe) -> dict:
@@ -325,7 +339,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m rllg_envs.baselines.recipes", description=__doc__.split("\n\n")[0])
     p.add_argument("name", choices=sorted(RECIPES))
     p.add_argument("--out", default=None, help="run folder (default runs/guides/<name>)")
-    p.add_argument("--no-write", action="store_true", help="do not overwrite the shipped weights and manifest")
+    p.add_argument("--no-write", action="store_true",
+                   help="do not overwrite the shipped weights and manifest (always the case outside a clone: the "
+                        "chosen guide and its manifest entry are written to --out either way)")
     p.add_argument("--select-only", action="store_true", help="choose again among the snapshots already in --out")
     p.add_argument("--epochs", type=int,
                    help="training budget in epochs of 1000 steps (default: the recipe's); a smaller budget is a "

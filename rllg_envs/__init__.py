@@ -17,8 +17,22 @@ from pathlib import Path as _Path
 # rllg_envs.guides, rllg_envs.baselines).  Imported from a clone's root instead (``python
 # -c``, ``python -m pytest``: the current directory comes first on sys.path), this source
 # folder shadows the installed package; the same mapping, made here, keeps both names.
-_ROOT = _Path(__file__).resolve().parent.parent
-if (_ROOT / "pyproject.toml").is_file() and (_ROOT / "guides" / "__init__.py").is_file():
+# Only this project's own checkout qualifies: an installed package has its guides/ inside it,
+# and another project's folder that happens to hold a pyproject.toml and a guides/ is not ours.
+_HERE = _Path(__file__).resolve().parent
+_ROOT = _HERE.parent
+
+
+def _is_source_checkout(root: _Path) -> bool:
+    if (_HERE / "guides").is_dir() or not (root / "guides" / "__init__.py").is_file():
+        return False
+    try:
+        return 'name = "rllg-envs"' in (root / "pyproject.toml").read_text(encoding="utf-8")
+    except OSError:
+        return False
+
+
+if _is_source_checkout(_ROOT):
     __path__.append(str(_ROOT))  # rllg_envs.guides -> guides/, rllg_envs.baselines -> baselines/
 
 
@@ -56,7 +70,7 @@ from rllg_envs.registration import (  # noqa: E402
 from rllg_envs.task import AgentDefaults, GuideEntry, TaskSpec, UnknownGuideError, Variant, declare  # noqa: E402
 from rllg_envs.scores import normalize_score, reference_scores  # noqa: E402
 
-__version__ = "0.1.0"
+__version__ = "0.1.0"  # the one place: pyproject.toml reads it (dynamic version)
 
 __all__ = [
     "TASKS",

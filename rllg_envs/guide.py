@@ -113,7 +113,11 @@ class Guide:
         return lam
 
     def _as_batch(self, obs, method: str) -> tuple[np.ndarray, bool]:
-        arr = np.asarray(obs, dtype=np.float32)
+        try:
+            arr = np.asarray(obs, dtype=np.float32)
+        except (TypeError, ValueError) as err:  # a string, a ragged list, None
+            raise TypeError(f"{self.name}.{method}: expected an observation array of floats, got "
+                            f"{type(obs).__name__} ({err})") from None
         if arr.ndim == 1 and arr.shape[0] == self.obs_dim:
             batch, single = arr[None], True
         elif arr.ndim == 2 and arr.shape[1] == self.obs_dim:

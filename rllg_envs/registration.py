@@ -18,7 +18,7 @@ import gymnasium as gym
 
 from rllg_envs._errors import PlainKeyError, did_you_mean
 from rllg_envs.guide import Guide
-from rllg_envs.task import TaskSpec
+from rllg_envs.task import TaskSpec, UnknownGuideError
 
 NAMESPACE = "RLLG"
 
@@ -153,4 +153,8 @@ def make_guide(task, name: str = "default", quality: dict | None = None) -> Guid
     ``quality``: keyword arguments of :func:`rllg_envs.guide.degrade` (``noise``, ``bias``,
     ``slowdown``, ``soft_lambda``, ``seed``); ``soft_lambda`` uses the task's own λ margin.
     """
-    return task_spec(_resolve(task)).guide(name, quality)
+    spec = task_spec(_resolve(task))
+    try:
+        return spec.guide(name, quality)
+    except UnknownGuideError as err:  # the same lookup serves gym.make(guide=...), which says so itself
+        raise UnknownGuideError(f"make_guide: {err}") from None

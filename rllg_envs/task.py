@@ -164,7 +164,7 @@ class TaskSpec:
         :func:`rllg_envs.guide.degrade`; ``soft_lambda`` uses this task's margin)."""
         if name not in self.guides:
             raise UnknownGuideError(
-                f"make_guide: task {self.id} has no guide {name!r};{did_you_mean(name, self.guides)} "
+                f"task {self.id} has no guide {name!r};{did_you_mean(name, self.guides)} "
                 f"available: {sorted(self.guides)}"
             )
         guide = self.guides[name].build(self.id)
@@ -173,7 +173,7 @@ class TaskSpec:
         unknown = sorted(map(str, set(quality) - set(QUALITY_KNOBS)))
         if unknown:
             hints = "".join(did_you_mean(k, QUALITY_KNOBS) for k in unknown)
-            raise TypeError(f"make_guide: unknown guide-quality knobs {unknown};{hints} use {list(QUALITY_KNOBS)}")
+            raise TypeError(f"task {self.id}: unknown guide-quality knobs {unknown};{hints} use {list(QUALITY_KNOBS)}")
         return degrade(guide, margin=self.margin, **quality)
 
     def variant(self, v: Variant) -> "TaskSpec":

@@ -147,6 +147,23 @@ def test_pag_xi_loss_perturbs_the_guide_action_once():
     torch.testing.assert_close(loss, (agent.params["xlog_alpha"].exp() * logp - q).mean())
 
 
+def test_pag_xi_temperature_target_is_reachable_for_every_phi():
+    """α_ξ is tuned on the density of ξ/Φ: the same first step for Φ = 0.1 as for Φ = 1, and
+    with Φ = 0.1 it settles instead of growing (in ξ's own units the target −|A| is out of
+    reach below Φ ≈ 0.19, and α_ξ grew by lr every update: 10¹³ after 100 epochs)."""
+    def pag(phi):
+        return make_agent("pag", _config(phi=phi), Schedule("constant", 1.0), seed=3, compile=False)
+
+    small, unit = pag(0.1), pag(1.0)
+    buf = _filled_buffer()
+    start = float(small.params["xlog_alpha"])
+    small.update_from_replay(buf, 1)
+    unit.update_from_replay(buf, 1)
+    torch.testing.assert_close(small.params["xlog_alpha"], unit.params["xlog_alpha"])
+    small.update_from_replay(buf, 60)
+    assert float(small.params["xlog_alpha"]) < start  # the entropy is above its target: α_ξ falls
+
+
 def test_pag_critic_target_uses_the_perturbed_guide():
     agent = _agent("pag", beta=0.5)
     batch, noise = _batch(next_lam=1.0), _noise(agent)

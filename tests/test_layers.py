@@ -107,3 +107,16 @@ def test_the_rules_catch_what_they_forbid(tmp_path, monkeypatch):
     assert sorted(_violations("rllg_envs.guides", ABOVE_THE_GUIDES)) == [
         f"{bad} imports rllg_envs.baselines.trainer", f"{bad} imports rllg_envs.envs.safe_cartpole"]
     assert _private_imports() == [f"{bad}: from rllg_envs.baselines.trainer import _private"]
+
+
+def test_only_this_projects_checkout_maps_its_folders_into_the_namespace(tmp_path):
+    """From a clone's root, guides/ and baselines/ join rllg_envs' path; another project's
+    folder with a pyproject.toml and a guides/ package must not (its modules would import as
+    rllg_envs.<name>)."""
+    import rllg_envs
+
+    assert rllg_envs._is_source_checkout(ROOT)
+    (tmp_path / "guides").mkdir()
+    (tmp_path / "guides" / "__init__.py").touch()
+    (tmp_path / "pyproject.toml").write_text('[project]\nname = "someone-else"\n')
+    assert not rllg_envs._is_source_checkout(tmp_path)

@@ -158,3 +158,12 @@ def test_decide_reads_a_file_from_before_sac_measurements(tmp_path):
     row = json.loads(scores.read_text())["tasks"][task]
     assert "sac_measured" not in row and [m["env_steps"] for m in row["sac_measurements"]] == [100000]
     assert row["sac"]["mean"] == 500.0
+
+
+def test_recipe_ships_only_into_a_clone(tmp_path, monkeypatch):
+    """Installed from a wheel, the weights folder belongs to pip: the recipe never writes there."""
+    assert recipes.ships_from_source()  # this checkout: guides/weights beside pyproject.toml
+    installed = tmp_path / "site-packages" / "rllg_envs" / "guides" / "weights"
+    installed.mkdir(parents=True)
+    monkeypatch.setattr(recipes, "WEIGHTS_DIR", installed)
+    assert not recipes.ships_from_source()

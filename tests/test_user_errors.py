@@ -146,8 +146,26 @@ def test_unknown_guide_suggests_the_close_name():
     assert "did you mean 'default'?" in msg
     assert msg.startswith("make_guide: task RLLG/SafeCartpole-v0 has no guide 'Default'")
     assert isinstance(err.value, KeyError)
-    with pytest.raises(UnknownGuideError, match="did you mean 'default'"):
+    with pytest.raises(UnknownGuideError, match="did you mean 'default'") as err:
         gym.make("RLLG/SafeCartpole-v0", guide="defualt")
+    # gym.make's message names the argument the user gave, not make_guide
+    assert str(err.value).startswith("RLLG/SafeCartpole-v0: guide='defualt': task RLLG/SafeCartpole-v0 has no guide")
+
+
+@pytest.mark.parametrize("task, typo, hint", [("RLLG/SafeCartpole-v0", "gudie", "guide"),
+                                               ("RLLG/BallInCup-v0", "strat", "start")])
+def test_a_misspelt_env_keyword_names_the_accepted_ones(task, typo, hint):
+    with pytest.raises(TypeError) as err:
+        gym.make(task, **{typo: None})
+    msg = str(err.value)
+    assert f"{task}: unknown keyword argument(s) ['{typo}']; did you mean '{hint}'?" in msg
+    assert "_build" not in msg and "'render_mode'" in msg
+
+
+@pytest.mark.parametrize("obs", ["abc", [[0.0, 1.0], [2.0]]])
+def test_a_guide_names_itself_on_an_observation_that_is_not_numbers(obs):
+    with pytest.raises(TypeError, match=r"point_mass_guide\.action: expected an observation array of floats, got"):
+        make_guide("RLLG/PointMass-v0").action(obs)
 
 
 def test_sibling_lookups_suggest_too():

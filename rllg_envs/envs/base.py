@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from rllg_envs.guide import Guide
-from rllg_envs.task import TaskSpec
+from rllg_envs.task import TaskSpec, UnknownGuideError
 
 
 class RLLGEnv(gym.Env):
@@ -61,9 +61,9 @@ class RLLGEnv(gym.Env):
             name = knobs.pop("name", "default")
             if not isinstance(name, str):
                 raise TypeError(f"{self.task_id}: guide['name'] must be a guide name, got {name!r}")
-            self.guide = self.task.guide(name, quality=knobs)
+            self.guide = self._named_guide(name, knobs)
         elif isinstance(guide, str):
-            self.guide = self.task.guide(guide)
+            self.guide = self._named_guide(guide, None)
         elif isinstance(guide, Guide):
             self.guide = guide
         else:
@@ -76,6 +76,13 @@ class RLLGEnv(gym.Env):
                 f"{self.task_id}: guide {self.guide.name} expects obs_dim={self.guide.obs_dim}, "
                 f"action_dim={self.guide.action_dim}; this task has {obs_dim}, {act_dim}"
             )
+
+    def _named_guide(self, name: str, knobs: dict | None) -> Guide:
+        """The declaration's guide ``name``; a mistake names the argument the user gave."""
+        try:
+            return self.task.guide(name, quality=knobs)
+        except UnknownGuideError as err:
+            raise UnknownGuideError(f"{self.task_id}: guide={self._guide_spec!r}: {err}") from None
 
     def _guide_info(self, obs: np.ndarray, cost: float) -> dict[str, Any]:
         info: dict[str, Any] = {"cost": cost}

@@ -14,12 +14,15 @@ models.  With the guide off a step is about 2× (Ball-in-Cup), 7× (Point-Mass) 
 
 from __future__ import annotations
 
+import inspect
+
 import mujoco
 import numpy as np
 from dm_control.rl import control
 from dm_control.suite import base
 from gymnasium import spaces
 
+from rllg_envs._errors import did_you_mean
 from rllg_envs.envs.base import RLLGEnv
 
 
@@ -81,6 +84,7 @@ class DmControlEnv(RLLGEnv):
         super().__init__(render_mode=render_mode, guide=guide, width=width, height=height, camera_id=camera_id, **task_kwargs)
         self._render_size = (int(height), int(width))
         self._camera_id = camera_id
+        self._check_task_kwargs(task_kwargs)
         self._physics, self._task = self._build(**task_kwargs)
         self._n_sub_steps = int(round(self.control_timestep / self._physics.timestep()))
         self._bind_mujoco()
@@ -91,6 +95,17 @@ class DmControlEnv(RLLGEnv):
         if self.observation_space.shape != (len(self.layout),):
             raise AssertionError(f"{self.task_id}: observation {self.observation_space.shape} != layout {self.layout.__name__}")
         self._setup_guide()
+
+    def _check_task_kwargs(self, task_kwargs: dict) -> None:
+        """A misspelt keyword names the env's keywords, not the private method it reaches."""
+        params = inspect.signature(self._build).parameters
+        if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+            return
+        accepted = ["render_mode", "guide", "width", "height", "camera_id", *params]
+        unknown = [k for k in task_kwargs if k not in params]
+        if unknown:
+            hints = "".join(did_you_mean(k, accepted) for k in unknown)
+            raise TypeError(f"{self.task_id}: unknown keyword argument(s) {unknown};{hints} accepted: {accepted}")
 
     # --- to implement -------------------------------------------------------------
     def _build(self, **task_kwargs) -> tuple[object, base.Task]:
