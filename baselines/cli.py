@@ -40,7 +40,9 @@ def _need_torch(command: str) -> None:
     import importlib.util
 
     if importlib.util.find_spec("torch") is None:
-        sys.exit(f"rllg {command} needs the agents extra (torch): pip install 'rllg-envs[agents]'")
+        sys.exit(f"rllg {command} needs the agents extra (torch): pip install torch, then pip install "
+                 "'rllg-envs[agents]' (the README's quick start installs torch's CPU build first: the "
+                 "extra alone may pull a multi-GB CUDA build)")
 
 
 def _train(args) -> int:
@@ -170,8 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("rollouts", help="random vs guide-switched vs guide-only rollouts on each task")
     p.add_argument("--env", action="append", help="task id (repeatable; default: all)")
-    p.add_argument("--episodes", type=int, default=5)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=int, default=5, help="episodes per task and policy (default: 5)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the first episode; episode i is reset with seed + i (default: 0)")
     p.set_defaults(func=_rollouts)
 
     p = sub.add_parser("train", help="train a reference agent under the paper's protocol")

@@ -458,7 +458,7 @@ def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Pa
     held-out seeds, the shift (held-out − selection), and, where the agent has several
     configurations, the one the held-out seeds alone would have chosen."""
     select = set(select_seeds)
-    rows, csv_rows = [], []
+    rows, csv_rows, shifts = [], [], []
     for (task, agent), c in sorted(best.items(), key=lambda kv: (task_key(kv[0][0]), agent_key(kv[0][1]))):
         if c.unscored:
             continue
@@ -481,6 +481,7 @@ def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Pa
                 other = max(with_held, key=held_mean)
                 held_choice = "the same" if other is c else other.label
         shift = float(np.mean(held) - np.mean(sel))
+        shifts.append(shift)
         if held_choice:
             shown = f"{held_choice} (of {compared} with held-out seeds)"
         else:
@@ -499,8 +500,7 @@ def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Pa
           "choose among those run on them, where the agent has several.\n\n")
     md += _markdown(["task", "agent", "chosen configuration", "selection seeds", "held-out seeds", "shift",
                      "held-out choice"], rows)
-    shifts = [float(r[5]) for r in rows]
-    # The median: one task's AUC scale (Point-Reach's CR* near 0) must not decide the summary.
+    # The median (of the unrounded shifts: "-0.00" is negative, "+0.00" not): one task's AUC scale (Point-Reach's CR* near 0) must not decide the summary.
     md += (f"\nMedian shift over the {len(shifts)} rows: {np.median(shifts):+.2f}; negative in "
            f"{sum(s < 0 for s in shifts)} of them.\n")
     (out / "heldout.md").write_text(md)

@@ -10,9 +10,9 @@ every environment step, once the buffer holds a batch.
 
 Warm-up: π_θ's actions are uniform random for the first ``start_steps`` (1000) steps,
 i.e. epoch 0's collection (where a guided agent's guide acts, it still acts).  That is
-the amount of the authors' ``n_initial_env_steps`` = 1000; counting those steps as epoch
-0 keeps epoch ``k`` at ``1000·(k+1)`` environment steps in both schedules, so curves
-and AUCs line up.
+the amount of the authors' ``n_initial_env_steps`` = 1000 (theirs act with the untrained
+agent, before epoch 0); counting those steps as epoch 0 keeps epoch ``k`` at
+``1000·(k+1)`` environment steps in both schedules, so curves and AUCs line up.
 
 Every epoch writes a row of ``metrics.csv`` and a checkpoint (atomically: written to a
 temporary file, then renamed).  The checkpoint holds the agent (networks, optimiser

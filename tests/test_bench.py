@@ -78,6 +78,14 @@ def test_best_configuration_is_chosen_on_the_seeds_all_configurations_share():
     assert report.select_best([a, c])[("T", "pig")] is c
 
 
+def test_held_out_summary_counts_shifts_that_print_as_zero(tmp_path):
+    """A shift of −0.001 prints as "-0.00" and is negative; the count reads the numbers."""
+    a = _config("pig__beta=1", [0, 1, 2, 3], [0.5, 0.5, 0.5, 0.499])
+    _, _ = report.heldout_tables(tmp_path, [a], {("T", "pig"): a}, [0, 1, 2])
+    md = (tmp_path / "heldout.md").read_text()
+    assert "| -0.00 |" in md and "negative in 1 of them" in md
+
+
 def test_choice_on_selection_seeds_and_the_held_out_shift(tmp_path):
     # beta=1 is better on seeds 0-2, beta=2 on all five: choosing on 0-2 holds 3-4 out.
     a = _config("pig__beta=1", [0, 1, 2, 3, 4], [0.6, 0.6, 0.6, 0.1, 0.2])
