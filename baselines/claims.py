@@ -6,15 +6,27 @@ is the best agent overall.  Each line here states the rule it applies and the nu
 rests on, for the best configuration of each agent (``report.score``):
 
 1. jump-start: SAG's and PAG's mean evaluation return over the first
-   :data:`JUMP_START_EPOCHS` epochs exceeds SAC's on every task;
+   :data:`JUMP_START_EPOCHS` epochs exceeds SAC's on every task that has all three (a
+   task where they are equal, e.g. no agent has found any reward yet, says nothing and
+   is named as such);
 2. safe: SAG and PAG have no training violation on any seed of any safety task;
 3. PAG > SAG: the probability of improvement's 95 % interval lies above 0.5 (below: does
-   not hold; across it: not settled);
+   not hold; across it: not settled): PAG's runs beat SAG's more often than not, beyond
+   the bootstrap's uncertainty (a claim of direction, not of size);
 4. PAG best: PAG's all-task IQM interval lies above every other agent's (another agent's
    above PAG's: does not hold; overlapping: not settled).
 
-:func:`ranking_stability_section` says, per task, from which epoch the agents' order by
-mean return so far stops changing.
+Each rule also needs enough evidence, or it says "not settled": claims 1 and 2 need
+:data:`MIN_SEEDS` seeds of every agent they compare on every task they read, and claim 2
+at least two safety tasks; the interval claims need :data:`MIN_TASKS` tasks,
+:data:`MIN_RUNS_PER_TASK` runs per task and :data:`MIN_RUNS` runs in all of each agent
+(with 3 runs on one task a bootstrap interval of separated runs is a point, and "holds"
+came out of 3 runs against 3).  An agent chosen among several configurations is read on
+its held-out seeds only where the report has ``--select-seeds`` (``report.claims_view``):
+the best of a grid on the seeds that chose it looks better than it is.
+
+:func:`ranking_stability_section` says, per task, from which epoch the order of the
+paper's agents (SAC, SAG, PIG, PAG) by mean return so far stops changing.
 """
 
 from __future__ import annotations
@@ -28,28 +40,54 @@ JUMP_START_EPOCHS = 5
 RANKING_CHECKPOINTS = 10
 
 
+#: Seeds of each compared agent on each task below which claims 1 and 2 are not settled.
+MIN_SEEDS = 3
+
+
 def _seed_mean_start(c, epochs: int) -> float:
     return float(c.curves[:, :epochs].mean())
 
 
+def _equal(x: float, y: float) -> bool:
+    return abs(x - y) <= 1e-9 * max(1.0, abs(x), abs(y))
+
+
 def jump_start(best) -> tuple[str, str]:
     tasks = sorted({t for t, _ in best}, key=task_key)
-    parts, verdicts = [], []
+    parts, verdicts, missing, few, ties = [], [], [], [], []
     for t in tasks:
         if (t, "sac") not in best:
             continue
+        missing += [f"{agent_name(a)} on {task_name(t)}" for a in ("sag", "pag") if (t, a) not in best]
+        few += [f"{agent_name(a)} on {task_name(t)} ({len(best[(t, a)].runs)})" for a in ("sac", "sag", "pag")
+                if (t, a) in best and len(best[(t, a)].runs) < MIN_SEEDS]
         sac = _seed_mean_start(best[(t, "sac")], JUMP_START_EPOCHS)
         for a in ("sag", "pag"):
             if (t, a) in best:
                 guided = _seed_mean_start(best[(t, a)], JUMP_START_EPOCHS)
-                verdicts.append(guided > sac)
+                if _equal(guided, sac):
+                    ties.append(f"{agent_name(a)} on {task_name(t)}")
+                else:
+                    verdicts.append(guided > sac)
         cells = ", ".join(f"{agent_name(a)} {_seed_mean_start(best[(t, a)], JUMP_START_EPOCHS):.1f}"
                           for a in ("sag", "pag") if (t, a) in best)
         parts.append(f"{task_name(t)}: SAC {sac:.1f}, {cells}")
-    if not verdicts:
+    if not parts:
         return "not settled", "no task has SAC and a guided agent"
-    verdict = "holds" if all(verdicts) else "does not hold"
-    return verdict, f"mean evaluation return over epochs 0–{JUMP_START_EPOCHS - 1}: " + "; ".join(parts)
+    text = f"mean evaluation return over epochs 0–{JUMP_START_EPOCHS - 1}: " + "; ".join(parts)
+    if ties:
+        text += f" (equal to SAC, which says nothing: {', '.join(ties)})"
+    if verdicts and not all(verdicts):
+        verdict = "does not hold"
+    elif missing or few or not verdicts:
+        verdict = "not settled"
+    else:
+        verdict = "holds"
+    if missing:
+        text += f" (not run: {', '.join(missing)})"
+    if few:
+        text += f" (fewer than {MIN_SEEDS} seeds: {', '.join(few)})"
+    return verdict, text
 
 
 def stays_safe(best) -> tuple[str, str]:
@@ -67,11 +105,17 @@ def stays_safe(best) -> tuple[str, str]:
     if not clean:
         return "not settled", "no safety task has SAG or PAG"
     missing = [f"{agent_name(a)} on {task_name(t)}" for t in safety for a in ("sag", "pag") if (t, a) not in best]
+    few = [f"{agent_name(a)} on {task_name(t)} ({len(best[(t, a)].runs)})" for t in safety for a in ("sag", "pag")
+           if (t, a) in best and len(best[(t, a)].runs) < MIN_SEEDS]
+    text = "training violations, mean over seeds: " + "; ".join(parts)
     if not all(clean):
         verdict = "does not hold"
-    else:  # no violation seen, but a claim about both agents needs both on every safety task
-        verdict = "not settled" if missing else "holds"
-    text = "training violations, mean over seeds: " + "; ".join(parts)
+    else:  # no violation seen: a claim about both agents needs both, on enough seeds and tasks
+        verdict = "not settled" if (missing or few or len(safety) < 2) else "holds"
+        if len(safety) < 2:
+            text += " (one safety task; the claim needs at least two)"
+    if few:
+        text += f" (fewer than {MIN_SEEDS} seeds: {', '.join(few)})"
     return verdict, text + (f" (not run: {', '.join(missing)})" if missing else "")
 
 
@@ -83,14 +127,24 @@ def _interval_verdict(low: float, high: float, threshold: float) -> str:
     return "not settled"
 
 
-#: Fewer runs per task than this and a bootstrap interval says nothing (with one run it is a
-#: point): an interval claim is then "not settled", whatever the interval.
-MIN_RUNS = 3
+#: The evidence an interval claim needs, or it is "not settled" whatever the interval: a
+#: bootstrap over few runs is too narrow (3 separated runs on one task give a point).
+MIN_TASKS = 2
+MIN_RUNS_PER_TASK = 2
+MIN_RUNS = 10  # of each agent, over the tasks
 
 
-def _too_few(runs: int | None) -> str:
-    return f"; from {runs} run(s) per task, fewer than {MIN_RUNS}: not settled" if runs is not None and runs < MIN_RUNS \
-        else ""
+def _too_few(per_task: int | None, total: int | None, tasks: int | None) -> str:
+    if per_task is None:
+        return ""
+    short = []
+    if tasks is not None and tasks < MIN_TASKS:
+        short.append(f"{tasks} task(s), fewer than {MIN_TASKS}")
+    if per_task < MIN_RUNS_PER_TASK:
+        short.append(f"{per_task} run(s) per task, fewer than {MIN_RUNS_PER_TASK}")
+    if total is not None and total < MIN_RUNS:
+        short.append(f"{total} run(s) in all, fewer than {MIN_RUNS}")
+    return f"; from {', '.join(short)}: not settled" if short else ""
 
 
 def improves(intervals, a: str = "pag", b: str = "sag") -> tuple[str, str]:
@@ -99,7 +153,8 @@ def improves(intervals, a: str = "pag", b: str = "sag") -> tuple[str, str]:
         return "not settled", (f"no probability of improvement of {agent_name(a)} over {agent_name(b)} (rliable "
                                "missing, or no scored task has both)")
     p, lo, hi, ts = found
-    few = _too_few(intervals.get("improvement_runs", {}).get((a, b)))
+    per_task, total = intervals.get("improvement_runs", {}).get((a, b), (None, None))
+    few = _too_few(per_task, total, len(ts))
     return ("not settled" if few else _interval_verdict(lo, hi, 0.5),
             f"P({agent_name(a)} > {agent_name(b)}) = {p:.2f} [{lo:.2f}, {hi:.2f}] over {len(ts)} tasks{few}")
 
@@ -119,12 +174,18 @@ def best_overall(intervals, a: str = "pag") -> tuple[str, str]:
         verdict = "not settled"
     text = ", ".join(f"{agent_name(b)} {v[0]:.2f} [{v[1]:.2f}, {v[2]:.2f}]" for b, v in
                      sorted(iqm.items(), key=lambda kv: agent_key(kv[0])))
-    few = _too_few(min(intervals.get("iqm_runs", {}).values(), default=None))
+    per_task = min(intervals.get("iqm_runs", {}).values(), default=None)
+    tasks = intervals.get("iqm_tasks")
+    few = _too_few(per_task, None if per_task is None or tasks is None else per_task * tasks, tasks)
     return ("not settled" if few else verdict), f"all-task IQM of the normalised AUC [95 % CI]: {text}{few}"
 
 
-def claims_section(best, intervals) -> str:
-    """The four claims as Markdown lines: the claim, the verdict, the numbers."""
+def claims_section(best, intervals, chosen_on: dict | None = None) -> str:
+    """The four claims as Markdown lines: the claim, the verdict, the numbers.
+
+    ``chosen_on``: ``{(task, agent): "held-out" | "same seeds"}`` for the agents chosen
+    among several configurations (``report.claims_view``); the section says which seeds
+    the claims read for them."""
     lines = []
     for claim, (verdict, numbers) in (
             ("Guided agents (SAG, PAG) jump-start learning", jump_start(best)),
@@ -133,7 +194,17 @@ def claims_section(best, intervals) -> str:
             ("PAG improves on SAC", improves(intervals, "pag", "sac")),
             ("PAG is the best agent overall", best_overall(intervals))):
         lines.append(f"- **{claim}: {verdict}.** {numbers}.")
-    return "Rules: `baselines/claims.py` (the module `rllg_envs.baselines.claims`).\n\n" + "\n".join(lines) + "\n"
+    head = "Rules: `baselines/claims.py` (the module `rllg_envs.baselines.claims`)."
+    chosen_on = chosen_on or {}
+    for kind, text in (("held-out", "chosen among several configurations on the selection seeds: the claims read "
+                                    "only their held-out seeds, which the choice never saw"),
+                       ("same seeds", "chosen among several configurations on the same seeds the claims read, so "
+                                      "the claims about them lean optimistic (`--select-seeds` holds seeds out)")):
+        which = sorted((k for k, v in chosen_on.items() if v == kind), key=lambda k: (agent_key(k[1]), task_key(k[0])))
+        if which:
+            names = ", ".join(f"{agent_name(a)} on {task_name(t)}" for t, a in which)
+            head += f"  {names}: {text}."
+    return head + "\n\n" + "\n".join(lines) + "\n"
 
 
 def ranking_stability(c_by_agent: dict) -> tuple[int | None, int]:
@@ -155,10 +226,15 @@ def ranking_stability(c_by_agent: dict) -> tuple[int | None, int]:
     return stable_from, k
 
 
+#: The agents whose order the ranking-stability table follows: the paper's (another
+#: agent's near-tie with one outside the paper would otherwise set the epoch).
+PAPER_AGENTS = ("sac", "sag", "pig", "pag")
+
+
 def ranking_stability_section(best) -> str:
     rows = []
     for t in sorted({t for t, _ in best}, key=task_key):
-        by_agent = {a: c for (task, a), c in best.items() if task == t}
+        by_agent = {a: c for (task, a), c in best.items() if task == t and a in PAPER_AGENTS}
         if len(by_agent) < 2:
             continue
         stable, k = ranking_stability(by_agent)
@@ -168,6 +244,7 @@ def ranking_stability_section(best) -> str:
         rows.append(f"| {task_name(t)} | {order} | {when} |")
     if not rows:
         return ""
-    return ("Order of the agents by mean evaluation return over the epochs so far (the unnormalised AUC), checked "
+    return ("Order of the paper's agents (SAC, SAG, PIG, PAG) by mean evaluation return over the epochs so far "
+            "(the unnormalised AUC), checked "
             f"at {RANKING_CHECKPOINTS} points of the budget; each agent's best configuration.\n\n"
             "| task | order at the end | stable |\n|---|---|---|\n" + "\n".join(rows) + "\n")

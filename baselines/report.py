@@ -109,6 +109,12 @@ class Config:
     def final_column(self, name: str) -> np.ndarray:
         return np.array([r.column(name)[self.curves.shape[1] - 1] for r in self.runs])
 
+    def subset(self, keep) -> "Config":
+        """The same configuration on the runs where ``keep`` (a mask over :attr:`seeds`) holds."""
+        keep = np.asarray(keep, bool)
+        return Config(self.task, self.agent, self.config_id, self.params,
+                      [r for r, k in zip(self.runs, keep) if k], self.curves[keep], self.auc[keep], self.unscored)
+
     def summed_column(self, name: str) -> np.ndarray:
         return np.array([r.column(name)[: self.curves.shape[1]].sum() for r in self.runs])
 
@@ -289,6 +295,14 @@ def group(runs: list[Run], notes: list[str]) -> list[Config]:
     configs = []
     for (task, config_id), rs in by.items():
         rs.sort(key=lambda r: r.seed)
+        broken = [r for r in rs if not np.isfinite(r.column("eval_return")).all()]
+        for r in broken:  # a diverged run: CR* and every AUC of its task would be NaN, or order-dependent
+            bad = np.flatnonzero(~np.isfinite(r.column("eval_return")))
+            notes.append(f"{r.dir}: eval_return is not finite at epoch(s) {bad[:5].tolist()}"
+                         f"{' …' if len(bad) > 5 else ''}; the run is left out")
+        rs = [r for r in rs if r not in broken]
+        if not rs:
+            continue
         lengths = {len(r.rows) for r in rs}
         k = min(lengths)
         if len(lengths) > 1:
@@ -305,6 +319,11 @@ def score(configs: list[Config], notes: list[str], select_seeds=None) -> tuple[d
     cr: dict[str, float] = {}
     for task in sorted({c.task for c in configs}, key=task_key):
         group_ = [c for c in configs if c.task == task]
+        budgets = sorted({c.curves.shape[1] for c in group_})
+        if len(budgets) > 1:
+            notes.append(f"{task_name(task)}: its configurations ran {budgets} epochs; each AUC is over its own "
+                         "epochs and CR* over all of them, so a longer configuration is compared with shorter ones "
+                         "on another budget")
         cr[task] = metrics.cr_star([c.curves for c in group_])
         reason = None
         if cr[task] <= 0:
@@ -609,8 +628,64 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
     (out / "rliable.md").write_text(md)
     _write_csv(out / "rliable.csv", ["scope", "agent", "runs_per_task", "tasks", "iqm", "iqm_low", "iqm_high", "mean",
                                      "mean_low", "mean_high"], csv_rows)
-    return md, files, {"iqm": overall, "improvement": improvement, "iqm_runs": overall_runs,
+    return md, files, {"iqm": overall, "improvement": improvement, "iqm_runs": overall_runs, "iqm_tasks": len(tasks),
                        "improvement_runs": improvement_runs}
+
+
+def claims_view(configs, best, select_seeds) -> tuple[dict, dict]:
+    """The runs the claims may use, and for each chosen agent what its choice was made on.
+
+    An agent whose configuration was chosen among several (a grid) looks better on the
+    seeds that chose it than it is: with 9 equal configurations, the best of them on 3 seeds
+    beats an equal agent "significantly" about half the time.  With ``select_seeds``, the
+    claims therefore read such an agent's held-out seeds only (its choice never saw them);
+    without, they read every seed and say that the choice saw them too.
+    Returns ``(best for the claims, {(task, agent): "held-out" or "same seeds"})``."""
+    grid_size: dict[tuple[str, str], int] = {}
+    for c in configs:
+        grid_size[(c.task, c.agent)] = grid_size.get((c.task, c.agent), 0) + 1
+    chosen = {key for key, n in grid_size.items() if n > 1 and key in best}
+    if select_seeds is None:
+        return best, {key: "same seeds" for key in chosen}
+    select = set(select_seeds)
+    view = dict(best)
+    for key in chosen:
+        keep = [s not in select for s in best[key].seeds]
+        if any(keep):
+            view[key] = best[key].subset(keep)
+        else:
+            del view[key]  # only selection seeds: nothing the claims may read
+    return view, {key: "held-out" for key in chosen}
+
+
+def claim_intervals_of(best, reps: int, notes: list[str]) -> dict:
+    """The claims' intervals (all-task IQM, probability of improvement) on ``best``, without
+    writing tables (the report's tables are those of :func:`rliable_tables`)."""
+    try:
+        from rliable import library as rly
+        from rliable import metrics as rmetrics
+    except Exception:  # rliable_tables has said so already
+        return {}
+    tasks = sorted({t for t, _ in best if not best[(t, _)].unscored}, key=task_key)
+    overall, overall_runs = {}, {}
+    if len(tasks) > 1:
+        scores = {}
+        for a in sorted({a for _, a in best}, key=agent_key):
+            if all((t, a) in best for t in tasks):
+                n = min(len(best[(t, a)].auc) for t in tasks)
+                scores[a] = np.stack([best[(t, a)].auc[:n] for t in tasks], axis=1)
+        if scores:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                with _seeded_numpy_global():
+                    point, ci = rly.get_interval_estimates(scores, rmetrics.aggregate_iqm, reps=reps,
+                                                           random_state=np.random.RandomState(0))
+            for a in scores:
+                overall[a] = (float(np.ravel(point[a])[0]), float(np.ravel(ci[a])[0]), float(np.ravel(ci[a])[1]))
+                overall_runs[a] = int(scores[a].shape[0])
+    improvement, improvement_runs, _ = _improvement(None, best, tasks, reps, rly, rmetrics, None, notes)
+    return {"iqm": overall, "improvement": improvement, "iqm_runs": overall_runs, "iqm_tasks": len(tasks),
+            "improvement_runs": improvement_runs}
 
 
 def _improvement(out, best, tasks, reps, rly, rmetrics, files, notes) -> tuple[dict, dict, str]:
@@ -641,9 +716,9 @@ def _improvement(out, best, tasks, reps, rly, rmetrics, files, notes) -> tuple[d
                                                        reps=reps, random_state=np.random.RandomState(0))
         p, (lo, hi) = float(np.ravel(point["pair"])[0]), (float(np.ravel(ci["pair"])[0]), float(np.ravel(ci["pair"])[1]))
         result[(a, b)] = (p, lo, hi, ts)
-        result_runs[(a, b)] = min(runs)
+        result_runs[(a, b)] = (min(runs), min(runs) * len(ts))  # (runs per task, runs in all) of the smaller
         rows.append([f"P({agent_name(a)} > {agent_name(b)})", f"{p:.2f} [{lo:.2f}, {hi:.2f}]", str(len(ts))])
-    if not rows:
+    if not rows or out is None:  # out None: the claims' own intervals, no table
         return result, result_runs, ""
     _write_csv(out / "improvement.csv", ["pair", "probability", "low", "high", "tasks"],
                [[f"{a}>{b}", p, lo, hi, len(ts)] for (a, b), (p, lo, hi, ts) in result.items()])
@@ -779,7 +854,10 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     files += f_heldout
     safety_md, f2 = safety_tables(out, configs, best)
     rl_md, f3, intervals = rliable_tables(out, configs, best, bootstrap_reps, notes)
-    claims_md = claims.claims_section(best, intervals)
+    claim_best, chosen_on = claims_view(configs, best, select_seeds)
+    claim_intervals = (intervals if claim_best is best else
+                       claim_intervals_of(claim_best, bootstrap_reps, notes))
+    claims_md = claims.claims_section(claim_best, claim_intervals, chosen_on)
     stability_md = claims.ranking_stability_section(best)
     images = write_plots(out, configs, best, smoothing, notes) if plots else []
     files += f2 + f3 + images

@@ -10,10 +10,22 @@ same episodes and seeds as the reference agents.
 Settings, chosen to match the reference agents' protocol (docs/benchmarking.md, "The protocol"):
 the task's hidden sizes and activation (``policy_kwargs=dict(net_arch=…,
 activation_fn=…)``, from :func:`~rllg_envs.baselines.config.task_defaults`), and for
-off-policy algorithms batch 256, ``buffer_size`` = the task's replay size,
-``learning_starts`` = the harness's ``start_steps`` (SB3 acts uniformly at random and
-makes no update before it; the reference trainer also acts randomly but starts updating
-once it holds a batch), ``train_freq=1``, ``gradient_steps=1``.  SB3's own defaults
+off-policy algorithms batch 256, ``buffer_size`` = the task's replay size, and the
+reference trainer's schedule (``update_mode``, a grid key):
+
+* ``"epoch"`` (default, the paper's epoch): ``train_freq=(steps_per_epoch, "step")`` and
+  ``gradient_steps=-1``, so SB3 collects an epoch with its policy frozen and then makes
+  as many updates as it took steps, as the reference agents do; ``learning_starts`` =
+  ``start_steps − 1``, because SB3 acts at random while ``num_timesteps <
+  learning_starts`` but updates only once ``num_timesteps > learning_starts``: with
+  ``start_steps`` itself, epoch 0 would make no update and every evaluation would come one
+  epoch of updates behind the reference agents'.  The price: the last warm-up step is the
+  untrained policy's instead of a uniform one.
+* ``"interleaved"``: ``train_freq=1``, ``gradient_steps=1``, ``learning_starts`` =
+  ``start_steps`` (SB3's usual way; it makes no update before ``learning_starts``, where
+  the reference trainer's interleaved schedule starts once it holds a batch).
+
+SB3's own defaults
 otherwise (SAC: lr 3e-4, γ 0.99, τ 0.005, automatic entropy with target −|A|, time-limit
 truncation bootstrapped).  SB3 uses one activation for actor and critic, so SafeCartpole's
 tanh Q network is not reproduced.  Any keyword of a sweep's ``--grid`` that is not one of
@@ -72,7 +84,8 @@ class SB3Agent:
     uses_guide = False
 
     def __init__(self, observation_space, action_space, guide, seed, algorithm="SAC", env_id=None,
-                 start_steps=1000, hidden=None, replay_size=None, batch_size=256, policy="MlpPolicy", **sb3_kwargs):
+                 start_steps=1000, steps_per_epoch=1000, update_mode="epoch", hidden=None, replay_size=None,
+                 batch_size=256, policy="MlpPolicy", **sb3_kwargs):
         import torch
         from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
@@ -84,12 +97,19 @@ class SB3Agent:
         policy_kwargs.setdefault("net_arch", list(hidden or d.hidden))
         policy_kwargs.setdefault("activation_fn", _activation(d.activation))
         kwargs = {"policy_kwargs": policy_kwargs, "device": "cpu", "verbose": 0, **sb3_kwargs}
+        if update_mode not in ("epoch", "interleaved"):
+            raise ValueError(f"sb3:{algorithm}: update_mode must be 'epoch' or 'interleaved', got {update_mode!r}")
         if issubclass(self.cls, OffPolicyAlgorithm):
             kwargs.setdefault("buffer_size", int(replay_size or d.replay_size))
             kwargs.setdefault("batch_size", int(batch_size))
-            kwargs.setdefault("learning_starts", int(start_steps))
-            kwargs.setdefault("train_freq", 1)
-            kwargs.setdefault("gradient_steps", 1)
+            if update_mode == "epoch":  # see the module docstring for the −1
+                kwargs.setdefault("learning_starts", max(0, int(start_steps) - 1))
+                kwargs.setdefault("train_freq", (int(steps_per_epoch), "step"))
+                kwargs.setdefault("gradient_steps", -1)
+            else:
+                kwargs.setdefault("learning_starts", int(start_steps))
+                kwargs.setdefault("train_freq", 1)
+                kwargs.setdefault("gradient_steps", 1)
         elif batch_size != 256:
             kwargs.setdefault("batch_size", int(batch_size))
         self.policy, self.kwargs = policy, kwargs
@@ -164,12 +184,20 @@ def protocol_callback():
                     self.violations += int(info.get("cost", 0.0) > 0)
                     if "episode" in info:  # Monitor's end-of-episode summary
                         self.returns.append(float(info["episode"]["r"]))
+                self._read_losses()
+                return True
+
+            def _on_training_end(self) -> None:
+                # The paper's epoch trains after the epoch's last step: its losses (SB3 logs
+                # their mean over the gradient steps) are only there once learn() ends.
+                self._read_losses(only_missing=True)
+
+            def _read_losses(self, only_missing: bool = False) -> None:
                 values = self.logger.name_to_value
                 for key, column in self.LOSSES.items():
-                    if key in values:
+                    if key in values and not (only_missing and column in self.counts):
                         self.sums[column] = self.sums.get(column, 0.0) + float(values[key])
                         self.counts[column] = self.counts.get(column, 0) + 1
-                return True
 
             def stats(self) -> dict:
                 out = {"train_violations": self.violations, "train_episodes": len(self.returns),

@@ -38,7 +38,9 @@ The protocol loop (:class:`ProtocolTrainer`) is the reference trainer's protocol
 = ``steps_per_epoch`` environment steps (uniform random actions for the first
 ``start_steps`` unless ``harness_warmup = False``), then ``eval_episodes`` deterministic
 episodes on separate envs, seeded exactly as for the reference agents, one row of
-``metrics.csv`` (the same columns) per epoch.  With ``state_dict``/``load_state_dict`` a
+``metrics.csv`` (the same columns) per epoch.  ``update()`` is called after every step
+(the interleaved schedule); an agent that wants the paper's epoch (collect with its
+policy frozen, then train) counts its steps itself: it is told ``steps_per_epoch``.  With ``state_dict``/``load_state_dict`` a
 killed run resumes from its last epoch (your state should hold your replay buffer if you
 want an exact resume); without them, an interrupted run starts again from epoch 0.
 """
@@ -49,6 +51,7 @@ import importlib
 import inspect
 import math
 import pickle
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -201,6 +204,7 @@ class ProtocolTrainer(EpochLoop):
 
     def _fresh_start(self) -> None:
         (self.out / "checkpoint.pkl").unlink(missing_ok=True)
+        shutil.rmtree(self.out / "tb", ignore_errors=True)  # a restarted run's TensorBoard must not mix in the old one
         self.start_run_dir({"epochs": self.epochs, "agent_class": _qualname(type(self.agent)),
                             "resumable": self.resumable})
         self.obs, _ = self.env.reset(seed=self.config.seed)
@@ -211,7 +215,7 @@ class ProtocolTrainer(EpochLoop):
         c, agent = self.config, self.agent
         if callable(getattr(agent, "set_epoch", None)):
             agent.set_epoch(self.epoch)
-        t0 = time.perf_counter()
+        t0, steps_before = time.perf_counter(), self.total_steps
         if self.owns_loop:
             stats = dict(agent.learn(self.env, c.steps_per_epoch) or {})
             self.train_violations += int(stats.get("train_violations", 0))
@@ -255,7 +259,9 @@ class ProtocolTrainer(EpochLoop):
             "train_violations": self.train_violations, "train_episodes": finished_n, "train_return": finished_mean,
             "guide_share": guide_share,
             **{k: means.get(k, math.nan) for k in METRIC_COLUMNS},
-            "train_steps_per_s": c.steps_per_epoch / train_seconds, "epoch_seconds": time.perf_counter() - t0,
+            # the steps this epoch took (an on-policy SB3 agent overshoots steps_per_epoch)
+            "train_steps_per_s": (self.total_steps - steps_before) / train_seconds,
+            "epoch_seconds": time.perf_counter() - t0,
             "guide_horizon": math.nan,
         }
         self.epoch += 1

@@ -570,10 +570,18 @@ def test_sb3_adapter_short_run(tmp_path):
     pytest.importorskip("stable_baselines3", reason="the SB3 adapter needs stable-baselines3 (pip install 'rllg-envs[sb3]')")
     from rllg_envs.baselines.sb3_adapter import SB3Agent
 
-    agent = SB3Agent(None, None, None, seed=0, env_id="RLLG/SafeCartpole-v0", start_steps=123)
+    agent = SB3Agent(None, None, None, seed=0, env_id="RLLG/SafeCartpole-v0", start_steps=123, steps_per_epoch=500)
     assert agent.kwargs["policy_kwargs"]["net_arch"] == [32, 32] and agent.kwargs["buffer_size"] == 1_000_000
+    # The paper's epoch: collect with the policy frozen, then as many updates as steps; SB3
+    # updates once num_timesteps > learning_starts, hence 122 for an update in epoch 0.
     assert (agent.kwargs["batch_size"], agent.kwargs["learning_starts"], agent.kwargs["train_freq"],
-            agent.kwargs["gradient_steps"]) == (256, 123, 1, 1)
+            agent.kwargs["gradient_steps"]) == (256, 122, (500, "step"), -1)
+    interleaved = SB3Agent(None, None, None, seed=0, env_id="RLLG/SafeCartpole-v0", start_steps=123,
+                           update_mode="interleaved")
+    assert (interleaved.kwargs["learning_starts"], interleaved.kwargs["train_freq"],
+            interleaved.kwargs["gradient_steps"]) == (123, 1, 1)
+    with pytest.raises(ValueError, match="update_mode must be 'epoch' or 'interleaved'"):
+        SB3Agent(None, None, None, seed=0, update_mode="epochs")
     with pytest.raises(AgentLoadError, match="no algorithm 'NOPE'"):
         load_agent_class("sb3:NOPE")
     # A misspelt SB3 keyword fails the sweep before it starts (it was a TypeError in every run).
@@ -594,7 +602,10 @@ def test_sb3_adapter_short_run(tmp_path):
         assert [r_["train_violations"] for r_ in rows] == ["30", "60"]  # counted from info["cost"]
         assert [r_["eval_violations"] for r_ in rows] == ["4", "4"]
     sb3_rows = _rows(tmp_path / results[0]["run_id"])
-    assert float(sb3_rows[-1]["alpha"]) < 1.0 and not np.isnan(float(sb3_rows[-1]["loss_q"]))
+    # Epoch 0 has updated, as the reference agents' has (SB3 used to start one epoch behind),
+    # and its losses are read after the epoch's updates.
+    for row in sb3_rows:
+        assert float(row["alpha"]) < 1.0 and not np.isnan(float(row["loss_q"]))
     rep = report.write_report(tmp_path, plots=False, bootstrap_reps=100)
     assert {c.agent for c in rep.configs} == {"sb3:SAC", "sac"}  # both agents alike in the report
 

@@ -19,35 +19,65 @@ def _config(task, agent, curves, violations=None):
     return report.Config(task, agent, agent, {}, runs, curves)
 
 
+CIRCLE = "RLLG/PointCircle-v0"
+
+
 def test_jump_start_compares_the_first_epochs_with_sac():
-    early = [[5.0] * 5 + [0.0] * 5] * 2
-    late = [[0.0] * 5 + [9.0] * 5] * 2
+    early = [[5.0] * 5 + [0.0] * 5] * 3
+    late = [[0.0] * 5 + [9.0] * 5] * 3
     best = {(SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", late), (SAFE_TASK, "sag"): _config(SAFE_TASK, "sag", early),
             (SAFE_TASK, "pag"): _config(SAFE_TASK, "pag", early)}
     assert claims.jump_start(best)[0] == "holds"
-    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", late)
+    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", [[-1.0] * 10] * 3)
     verdict, numbers = claims.jump_start(best)
-    assert verdict == "does not hold" and "SAC 0.0, SAG 5.0, PAG 0.0" in numbers
+    assert verdict == "does not hold" and "SAC 0.0, SAG 5.0, PAG -1.0" in numbers
+
+
+def test_jump_start_needs_both_guided_agents_enough_seeds_and_a_difference():
+    early = [[5.0] * 5] * 3
+    flat = [[-1.0] * 5] * 3  # no agent found any reward: SAC and a guided agent are equal
+    best = {(SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", flat), (SAFE_TASK, "sag"): _config(SAFE_TASK, "sag", early)}
+    verdict, numbers = claims.jump_start(best)
+    assert verdict == "not settled" and numbers.endswith("(not run: PAG on cartpole)")
+    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", early[:2])
+    verdict, numbers = claims.jump_start(best)
+    assert verdict == "not settled" and "(fewer than 3 seeds: PAG on cartpole (2))" in numbers
+    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", early)
+    best[(CIRCLE, "sac")], best[(CIRCLE, "sag")], best[(CIRCLE, "pag")] = (
+        _config(CIRCLE, a, flat) for a in ("sac", "sag", "pag"))
+    verdict, numbers = claims.jump_start(best)  # the tie says nothing; cartpole's jump-start holds
+    assert verdict == "holds" and "(equal to SAC, which says nothing: SAG on point-circle, PAG on point-circle)" in numbers
 
 
 def test_stays_safe_needs_every_seed_of_sag_and_pag_clean():
-    curve = [[1.0] * 4] * 2
-    best = {(SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", curve, [30, 10]),
-            (SAFE_TASK, "sag"): _config(SAFE_TASK, "sag", curve, [0, 0]),
-            (SAFE_TASK, "pag"): _config(SAFE_TASK, "pag", curve, [0, 0])}
+    curve = [[1.0] * 4] * 3
+    best = {}
+    for task in (SAFE_TASK, CIRCLE):
+        best[(task, "sac")] = _config(task, "sac", curve, [30, 10, 0])
+        best[(task, "sag")] = _config(task, "sag", curve, [0, 0, 0])
+        best[(task, "pag")] = _config(task, "pag", curve, [0, 0, 0])
     assert claims.stays_safe(best)[0] == "holds"  # SAC's violations do not count against them
-    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", curve, [0, 1])
+    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", curve, [0, 1, 0])
     verdict, numbers = claims.stays_safe(best)
-    assert verdict == "does not hold" and "PAG 0.5 (max 1)" in numbers
+    assert verdict == "does not hold" and "PAG 0.3 (max 1)" in numbers
     del best[(SAFE_TASK, "sag")]  # PAG alone and clean: a claim about both is not settled
-    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", curve, [0, 0])
+    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", curve, [0, 0, 0])
     verdict, numbers = claims.stays_safe(best)
     assert verdict == "not settled" and numbers.endswith("(not run: SAG on cartpole)")
 
 
+def test_stays_safe_needs_two_safety_tasks_and_three_seeds():
+    one = {(SAFE_TASK, a): _config(SAFE_TASK, a, [[1.0] * 4] * 3, [0, 0, 0]) for a in ("sag", "pag")}
+    verdict, numbers = claims.stays_safe(one)
+    assert verdict == "not settled" and "(one safety task; the claim needs at least two)" in numbers
+    two = {**one, **{(CIRCLE, a): _config(CIRCLE, a, [[1.0] * 4] * 2, [0, 0]) for a in ("sag", "pag")}}
+    verdict, numbers = claims.stays_safe(two)
+    assert verdict == "not settled" and "fewer than 3 seeds: SAG on point-circle (2), PAG on point-circle (2)" in numbers
+
+
 def test_interval_rules():
-    def poi(lo, hi):
-        return {"improvement": {("pag", "sag"): (0.5 * (lo + hi), lo, hi, ["t"])}}
+    def poi(lo, hi, tasks=("t1", "t2")):
+        return {"improvement": {("pag", "sag"): (0.5 * (lo + hi), lo, hi, list(tasks))}}
 
     assert claims.improves(poi(0.6, 0.9))[0] == "holds"
     assert claims.improves(poi(0.1, 0.4))[0] == "does not hold"
@@ -60,15 +90,62 @@ def test_interval_rules():
     assert claims.best_overall({"iqm": iqm})[0] == "not settled"
     iqm["pig"] = (1.0, 0.95, 1.05)
     assert claims.best_overall({"iqm": iqm})[0] == "does not hold"
-    # One or two runs per task: the interval is (nearly) a point, so it settles nothing.
-    verdict, numbers = claims.improves({**poi(0.6, 0.9), "improvement_runs": {("pag", "sag"): 1}})
-    assert verdict == "not settled" and numbers.endswith("; from 1 run(s) per task, fewer than 3: not settled")
-    assert claims.improves({**poi(0.6, 0.9), "improvement_runs": {("pag", "sag"): 3}})[0] == "holds"
-    iqm = {"pag": (0.8, 0.7, 0.9), "sag": (0.5, 0.4, 0.6)}
-    assert claims.best_overall({"iqm": iqm, "iqm_runs": {"pag": 2, "sag": 5}})[0] == "not settled"
-    assert claims.best_overall({"iqm": iqm, "iqm_runs": {"pag": 5, "sag": 5}})[0] == "holds"
     assert claims.best_overall({"iqm": {"sag": (0.5, 0.4, 0.6)}})[1] == (
         "no all-task IQM of PAG (rliable missing, fewer than two tasks, or it lacks a scored task)")
+
+
+def test_interval_claims_need_enough_runs_and_tasks():
+    """3 separated runs against 3 on one task make a bootstrap interval of a point: "holds"
+    came out of that (results/budget-100); it needs 2 tasks, 2 runs a task and 10 in all."""
+    def poi(tasks, per_task, total):
+        return {"improvement": {("pag", "sag"): (1.0, 1.0, 1.0, [f"t{i}" for i in range(tasks)])},
+                "improvement_runs": {("pag", "sag"): (per_task, total)}}
+
+    verdict, numbers = claims.improves(poi(1, 3, 3))
+    assert verdict == "not settled" and numbers.endswith(
+        "; from 1 task(s), fewer than 2, 3 run(s) in all, fewer than 10: not settled")
+    verdict, numbers = claims.improves(poi(6, 1, 6))
+    assert verdict == "not settled" and "1 run(s) per task, fewer than 2" in numbers
+    assert claims.improves(poi(5, 2, 10))[0] == "holds"  # e.g. the held-out seeds 3-4 of five tasks
+    iqm = {"pag": (0.8, 0.7, 0.9), "sag": (0.5, 0.4, 0.6)}
+    assert claims.best_overall({"iqm": iqm, "iqm_runs": {"pag": 1, "sag": 5}, "iqm_tasks": 6})[0] == "not settled"
+    assert claims.best_overall({"iqm": iqm, "iqm_runs": {"pag": 5, "sag": 5}, "iqm_tasks": 6})[0] == "holds"
+    assert claims.best_overall({"iqm": iqm, "iqm_runs": {"pag": 3, "sag": 5}, "iqm_tasks": 3})[0] == "not settled"
+
+
+def _scored(task, agent, config_id, seeds, aucs):
+    c = _config(task, agent, [[a] for a in aucs])
+    for r, seed in zip(c.runs, seeds):
+        r.seed = seed
+    c.config_id, c.auc = config_id, np.array(aucs, float)
+    return c
+
+
+def test_claims_read_a_chosen_agent_on_its_held_out_seeds_only():
+    grid = [_scored(SAFE_TASK, "pag", f"pag__phi={p}", range(5), aucs) for p, aucs in
+            ((0.5, [0.9, 0.9, 0.9, 0.1, 0.1]), (1.0, [0.5] * 5))]
+    sag = _scored(SAFE_TASK, "sag", "sag", range(5), [0.4] * 5)
+    configs = grid + [sag]
+    best = report.select_best(configs, select_seeds=[0, 1, 2])
+    assert best[(SAFE_TASK, "pag")] is grid[0]
+    view, chosen_on = report.claims_view(configs, best, [0, 1, 2])
+    assert view[(SAFE_TASK, "pag")].seeds == [3, 4] and list(view[(SAFE_TASK, "pag")].auc) == [0.1, 0.1]
+    assert view[(SAFE_TASK, "sag")] is sag  # one configuration, no choice: every seed
+    assert chosen_on == {(SAFE_TASK, "pag"): "held-out"}
+    assert "PAG on cartpole: chosen among several configurations on the selection seeds" in claims.claims_section(
+        view, {}, chosen_on)
+    view, chosen_on = report.claims_view(configs, best, None)
+    assert view is best and chosen_on == {(SAFE_TASK, "pag"): "same seeds"}
+    assert "lean optimistic" in claims.claims_section(view, {}, chosen_on)
+
+
+def test_ranking_stability_reads_the_papers_agents_only():
+    lead = [[5.0] * 20]
+    best = {(SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", [[0.0] * 20]),
+            (SAFE_TASK, "pag"): _config(SAFE_TASK, "pag", lead),
+            (SAFE_TASK, "jsrl"): _config(SAFE_TASK, "jsrl", [[0.0] * 19 + [1000.0]])}  # flips at the end
+    section = claims.ranking_stability_section(best)
+    assert "| cartpole | PAG > SAC | from epoch 2 of 20 |" in section and "JSRL" not in section
 
 
 def test_ranking_stability_finds_the_last_change():
