@@ -40,8 +40,10 @@ JUMP_START_EPOCHS = 5
 RANKING_CHECKPOINTS = 10
 
 
-#: Seeds of each compared agent on each task below which claims 1 and 2 are not settled.
-MIN_SEEDS = 3
+#: Seeds of each compared agent on each task below which claims 1 and 2 are not settled:
+#: one seed is no replication.  Two, not more, because a chosen agent is read on its
+#: held-out seeds, and the paper's protocol holds out 2 of 5.
+MIN_SEEDS = 2
 
 
 def _seed_mean_start(c, epochs: int) -> float:

@@ -39,9 +39,9 @@ def test_jump_start_needs_both_guided_agents_enough_seeds_and_a_difference():
     best = {(SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", flat), (SAFE_TASK, "sag"): _config(SAFE_TASK, "sag", early)}
     verdict, numbers = claims.jump_start(best)
     assert verdict == "not settled" and numbers.endswith("(not run: PAG on cartpole)")
-    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", early[:2])
+    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", early[:1])
     verdict, numbers = claims.jump_start(best)
-    assert verdict == "not settled" and "(fewer than 3 seeds: PAG on cartpole (2))" in numbers
+    assert verdict == "not settled" and "(fewer than 2 seeds: PAG on cartpole (1))" in numbers
     best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", early)
     best[(CIRCLE, "sac")], best[(CIRCLE, "sag")], best[(CIRCLE, "pag")] = (
         _config(CIRCLE, a, flat) for a in ("sac", "sag", "pag"))
@@ -66,13 +66,15 @@ def test_stays_safe_needs_every_seed_of_sag_and_pag_clean():
     assert verdict == "not settled" and numbers.endswith("(not run: SAG on cartpole)")
 
 
-def test_stays_safe_needs_two_safety_tasks_and_three_seeds():
+def test_stays_safe_needs_two_safety_tasks_and_two_seeds():
     one = {(SAFE_TASK, a): _config(SAFE_TASK, a, [[1.0] * 4] * 3, [0, 0, 0]) for a in ("sag", "pag")}
     verdict, numbers = claims.stays_safe(one)
     assert verdict == "not settled" and "(one safety task; the claim needs at least two)" in numbers
-    two = {**one, **{(CIRCLE, a): _config(CIRCLE, a, [[1.0] * 4] * 2, [0, 0]) for a in ("sag", "pag")}}
+    two = {**one, **{(CIRCLE, a): _config(CIRCLE, a, [[1.0] * 4], [0]) for a in ("sag", "pag")}}
     verdict, numbers = claims.stays_safe(two)
-    assert verdict == "not settled" and "fewer than 3 seeds: SAG on point-circle (2), PAG on point-circle (2)" in numbers
+    assert verdict == "not settled" and "fewer than 2 seeds: SAG on point-circle (1), PAG on point-circle (1)" in numbers
+    two[(CIRCLE, "sag")], two[(CIRCLE, "pag")] = (_config(CIRCLE, a, [[1.0] * 4] * 2, [0, 0]) for a in ("sag", "pag"))
+    assert claims.stays_safe(two)[0] == "holds"
 
 
 def test_interval_rules():
