@@ -604,7 +604,11 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
         for a in agents:
             if not all((t, a) in best for t in ts):
                 continue
-            n = min(len(best[(t, a)].auc) for t in ts)
+            counts = [len(best[(t, a)].auc) for t in ts]
+            n = min(counts)
+            if n < max(counts) and len(ts) == len(tasks):  # said once, for the all-task scope
+                notes.append(f"rliable, {scope}: {agent_name(a)}'s chosen configurations have {n}–{max(counts)} "
+                             f"runs per task; the first {n} of each are used")
             scores[a] = np.stack([best[(t, a)].auc[:n] for t in ts], axis=1)  # (runs, tasks)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -171,6 +171,7 @@ def test_probability_of_improvement_with_uneven_seed_counts(tmp_path):
     # Ball-in-Cup: PAG's one run beats each of SAG's; Point-Mass: PAG's first run (0.0) loses to each.
     assert (p, low, high, len(tasks)) == (0.5, 0.5, 0.5, 2)
     assert "P(PAG > SAG): PAG's chosen configurations have 1–5 runs per task; the first 1 of each are used" in notes
+    assert "rliable, all 2 tasks: PAG's chosen configurations have 1–5 runs per task; the first 1 of each are used" in notes
 
 
 def test_the_bootstrap_intervals_are_the_same_in_every_report(tmp_path):
