@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tarfile
 import textwrap
 import zipfile
 from pathlib import Path
@@ -95,3 +96,26 @@ def test_the_unpacked_wheel_works_from_another_directory(wheel, tmp_path):
     assert out["version"] == out["dist_version"]
     assert set(out["guides"]) == {"RLLG/BallInCup-v0", "RLLG/PointMass-v0", "RLLG/PointFall-v0"}
     assert 0.0 < out["score"] < 1.0
+
+
+def test_the_sdist_carries_what_the_tests_and_the_docs_need(tmp_path):
+    """MANIFEST.in: the whole suite with its helpers (conftest.py, toy_tasks.py, own_task/),
+    the docs and the benchmark scripts the docs' tests read; not the committed results."""
+    pytest.importorskip("setuptools")
+    src = tmp_path / "src"
+    src.mkdir()
+    for name in ("pyproject.toml", "README.md", "LICENSE", "MANIFEST.in", "CHANGELOG.md", "mkdocs.yml"):
+        shutil.copy(ROOT / name, src / name)
+    for folder in (*FOLDERS, "tests", "docs", "benchmarks"):
+        shutil.copytree(ROOT / folder, src / folder, ignore=shutil.ignore_patterns("__pycache__"))
+    (src / "results").mkdir()
+    (src / "results" / "big.csv").write_text("a,b\n")  # a committed run: it stays out
+    build = "import setuptools.build_meta as b, sys; print(b.build_sdist(sys.argv[1]))"
+    run = subprocess.run([sys.executable, "-c", build, str(tmp_path / "dist")], cwd=src, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    with tarfile.open(tmp_path / "dist" / run.stdout.strip().splitlines()[-1]) as tf:
+        names = {n.split("/", 1)[1] for n in tf.getnames() if "/" in n}
+    tracked = set(_tracked("tests")) | set(_tracked("docs")) | set(_tracked("benchmarks"))
+    assert tracked - names == set(), "left out of the sdist"
+    assert {"LICENSE", "CHANGELOG.md", "mkdocs.yml", "pyproject.toml"} <= names
+    assert not any(n.startswith("results/") for n in names)
