@@ -7,9 +7,11 @@ rests on, for the best configuration of each agent (``report.score``):
 
 1. jump-start: SAG's and PAG's mean evaluation return over the first
    :data:`JUMP_START_EPOCHS` epochs exceeds SAC's on every task that has all three (a
-   task where they are equal, e.g. no agent has found any reward yet, says nothing and
-   is named as such);
-2. safe: SAG and PAG have no training violation on any seed of any safety task;
+   task where all three are equal, e.g. no agent has found any reward yet, says nothing
+   and is named as such; a guided agent level with SAC where the other is not has given
+   no jump-start);
+2. safe: SAG and PAG have no training violation on any seed of any safety task (every
+   seed, the selection seeds too: they can only add a violation);
 3. PAG > SAG: the probability of improvement's 95 % interval lies above 0.5 (below: does
    not hold; across it: not settled): PAG's runs beat SAG's more often than not, beyond
    the bootstrap's uncertainty (a claim of direction, not of size);
@@ -56,39 +58,38 @@ def _equal(x: float, y: float) -> bool:
 
 def jump_start(best) -> tuple[str, str]:
     tasks = sorted({t for t, _ in best}, key=task_key)
-    parts, verdicts, missing, few, ties = [], [], [], [], []
+    parts, verdicts, missing, few, silent, no_sac = [], [], [], [], [], []
     for t in tasks:
         if (t, "sac") not in best:
+            if any((t, a) in best for a in ("sag", "pag")):
+                no_sac.append(task_name(t))
             continue
         missing += [f"{agent_name(a)} on {task_name(t)}" for a in ("sag", "pag") if (t, a) not in best]
         few += [f"{agent_name(a)} on {task_name(t)} ({len(best[(t, a)].runs)})" for a in ("sac", "sag", "pag")
                 if (t, a) in best and len(best[(t, a)].runs) < MIN_SEEDS]
         sac = _seed_mean_start(best[(t, "sac")], JUMP_START_EPOCHS)
-        for a in ("sag", "pag"):
-            if (t, a) in best:
-                guided = _seed_mean_start(best[(t, a)], JUMP_START_EPOCHS)
-                if _equal(guided, sac):
-                    ties.append(f"{agent_name(a)} on {task_name(t)}")
-                else:
-                    verdicts.append(guided > sac)
-        cells = ", ".join(f"{agent_name(a)} {_seed_mean_start(best[(t, a)], JUMP_START_EPOCHS):.1f}"
-                          for a in ("sag", "pag") if (t, a) in best)
-        parts.append(f"{task_name(t)}: SAC {sac:.1f}, {cells}")
+        guided = {a: _seed_mean_start(best[(t, a)], JUMP_START_EPOCHS) for a in ("sag", "pag") if (t, a) in best}
+        if guided and all(_equal(g, sac) for g in guided.values()):
+            silent.append(task_name(t))  # every agent alike (no reward found yet): the task tells nothing
+        else:  # a guided agent level with SAC where another is not has given no jump-start
+            verdicts += [g > sac and not _equal(g, sac) for g in guided.values()]
+        cells = "".join(f", {agent_name(a)} {g:.1f}" for a, g in guided.items())
+        parts.append(f"{task_name(t)}: SAC {sac:.1f}{cells}")
     if not parts:
         return "not settled", "no task has SAC and a guided agent"
     text = f"mean evaluation return over epochs 0–{JUMP_START_EPOCHS - 1}: " + "; ".join(parts)
-    if ties:
-        text += f" (equal to SAC, which says nothing: {', '.join(ties)})"
-    if verdicts and not all(verdicts):
-        verdict = "does not hold"
-    elif missing or few or not verdicts:
+    if silent:
+        text += f" (SAC and the guided agents alike, which says nothing: {', '.join(silent)})"
+    if few or missing or not verdicts:  # the evidence rules come first, for a refutation too
         verdict = "not settled"
     else:
-        verdict = "holds"
+        verdict = "holds" if all(verdicts) else "does not hold"
     if missing:
-        text += f" (not run: {', '.join(missing)})"
+        text += f" (missing: {', '.join(missing)})"
     if few:
         text += f" (fewer than {MIN_SEEDS} seeds: {', '.join(few)})"
+    if no_sac:
+        text += f" (no SAC to compare with: {', '.join(no_sac)})"
     return verdict, text
 
 
@@ -182,16 +183,18 @@ def best_overall(intervals, a: str = "pag") -> tuple[str, str]:
     return ("not settled" if few else verdict), f"all-task IQM of the normalised AUC [95 % CI]: {text}{few}"
 
 
-def claims_section(best, intervals, chosen_on: dict | None = None) -> str:
+def claims_section(best, intervals, chosen_on: dict | None = None, every_seed: dict | None = None) -> str:
     """The four claims as Markdown lines: the claim, the verdict, the numbers.
 
-    ``chosen_on``: ``{(task, agent): "held-out" | "same seeds"}`` for the agents chosen
-    among several configurations (``report.claims_view``); the section says which seeds
-    the claims read for them."""
+    ``chosen_on``: ``{(task, agent): "held-out" | "same seeds" | "no held-out seeds"}`` for
+    the agents chosen among several configurations (``report.claims_view``); the section
+    says which seeds the claims read for them.  ``every_seed``: the configurations on all
+    their seeds, which the safety claim reads (a selection seed can only add a violation);
+    ``best`` where not given."""
     lines = []
     for claim, (verdict, numbers) in (
             ("Guided agents (SAG, PAG) jump-start learning", jump_start(best)),
-            ("SAG and PAG stay safe throughout learning", stays_safe(best)),
+            ("SAG and PAG stay safe throughout learning", stays_safe(best if every_seed is None else every_seed)),
             ("PAG improves on SAG", improves(intervals, "pag", "sag")),
             ("PAG improves on SAC", improves(intervals, "pag", "sac")),
             ("PAG is the best agent overall", best_overall(intervals))):
@@ -199,9 +202,12 @@ def claims_section(best, intervals, chosen_on: dict | None = None) -> str:
     head = "Rules: `baselines/claims.py` (the module `rllg_envs.baselines.claims`)."
     chosen_on = chosen_on or {}
     for kind, text in (("held-out", "chosen among several configurations on the selection seeds: the claims read "
-                                    "only their held-out seeds, which the choice never saw"),
+                                    "only their held-out seeds, which the choice never saw (the safety claim "
+                                    "reads every seed)"),
                        ("same seeds", "chosen among several configurations on the same seeds the claims read, so "
-                                      "the claims about them lean optimistic (`--select-seeds` holds seeds out)")):
+                                      "the claims about them lean optimistic (`--select-seeds` holds seeds out)"),
+                       ("no held-out seeds", "chosen on the selection seeds and run on no other, so only the "
+                                             "safety claim reads them")):
         which = sorted((k for k, v in chosen_on.items() if v == kind), key=lambda k: (agent_key(k[1]), task_key(k[0])))
         if which:
             names = ", ".join(f"{agent_name(a)} on {task_name(t)}" for t, a in which)

@@ -113,7 +113,9 @@ class Config:
         """The same configuration on the runs where ``keep`` (a mask over :attr:`seeds`) holds."""
         keep = np.asarray(keep, bool)
         return Config(self.task, self.agent, self.config_id, self.params,
-                      [r for r, k in zip(self.runs, keep) if k], self.curves[keep], self.auc[keep], self.unscored)
+                      [r for r, k in zip(self.runs, keep) if k], self.curves[keep],
+                      self.auc[keep] if len(self.auc) == len(self.runs) else self.auc,  # not scored yet: none
+                      self.unscored)
 
     def summed_column(self, name: str) -> np.ndarray:
         return np.array([r.column(name)[: self.curves.shape[1]].sum() for r in self.runs])
@@ -644,22 +646,29 @@ def claims_view(configs, best, select_seeds) -> tuple[dict, dict]:
     beats an equal agent "significantly" about half the time.  With ``select_seeds``, the
     claims therefore read such an agent's held-out seeds only (its choice never saw them);
     without, they read every seed and say that the choice saw them too.
-    Returns ``(best for the claims, {(task, agent): "held-out" or "same seeds"})``."""
-    grid_size: dict[tuple[str, str], int] = {}
+    Returns ``(best for the claims, {(task, agent): "held-out" | "same seeds" | "no held-out
+    seeds"})``; ``best`` itself where no seed is held out from any choice."""
+    grids: dict[tuple[str, str], list[Config]] = {}
     for c in configs:
-        grid_size[(c.task, c.agent)] = grid_size.get((c.task, c.agent), 0) + 1
-    chosen = {key for key, n in grid_size.items() if n > 1 and key in best}
+        grids.setdefault((c.task, c.agent), []).append(c)
+    chosen = {key for key, grid in grids.items() if len(grid) > 1 and key in best}
     if select_seeds is None:
         return best, {key: "same seeds" for key in chosen}
     select = set(select_seeds)
-    view = dict(best)
+    view, labels = dict(best), {}
     for key in chosen:
+        if not any(set(c.seeds) & select for c in grids[key]):  # select_best chose on all seeds (its note says so)
+            labels[key] = "same seeds"
+            continue
         keep = [s not in select for s in best[key].seeds]
         if any(keep):
-            view[key] = best[key].subset(keep)
+            view[key], labels[key] = best[key].subset(keep), "held-out"
         else:
-            del view[key]  # only selection seeds: nothing the claims may read
-    return view, {key: "held-out" for key in chosen}
+            del view[key]  # only selection seeds: nothing these claims may read
+            labels[key] = "no held-out seeds"
+    if all(v == "same seeds" for v in labels.values()):
+        return best, labels
+    return view, labels
 
 
 def claim_intervals_of(best, reps: int, notes: list[str]) -> dict:
@@ -671,12 +680,15 @@ def claim_intervals_of(best, reps: int, notes: list[str]) -> dict:
     except Exception:  # rliable_tables has said so already
         return {}
     tasks = sorted({t for t, _ in best if not best[(t, _)].unscored}, key=task_key)
-    overall, overall_runs = {}, {}
+    overall, overall_runs, uneven = {}, {}, []
     if len(tasks) > 1:
         scores = {}
         for a in sorted({a for _, a in best}, key=agent_key):
             if all((t, a) in best for t in tasks):
-                n = min(len(best[(t, a)].auc) for t in tasks)
+                counts = [len(best[(t, a)].auc) for t in tasks]
+                n = min(counts)
+                if n < max(counts):
+                    uneven.append(f"{agent_name(a)} ({n}–{max(counts)})")
                 scores[a] = np.stack([best[(t, a)].auc[:n] for t in tasks], axis=1)
         if scores:
             with warnings.catch_warnings():
@@ -687,7 +699,12 @@ def claim_intervals_of(best, reps: int, notes: list[str]) -> dict:
             for a in scores:
                 overall[a] = (float(np.ravel(point[a])[0]), float(np.ravel(ci[a])[0]), float(np.ravel(ci[a])[1]))
                 overall_runs[a] = int(scores[a].shape[0])
-    improvement, improvement_runs, _ = _improvement(None, best, tasks, reps, rly, rmetrics, None, notes)
+    scratch: list[str] = []  # _improvement's notes describe the tables; one note here describes the claims
+    improvement, improvement_runs, _ = _improvement(None, best, tasks, reps, rly, rmetrics, None, scratch)
+    if uneven:
+        notes.append("the claims' intervals: runs per task differ for " + ", ".join(uneven) +
+                     " (held-out seeds of a chosen configuration against every seed elsewhere); rliable takes "
+                     "the first n of each task, as many as the fewest")
     return {"iqm": overall, "improvement": improvement, "iqm_runs": overall_runs, "iqm_tasks": len(tasks),
             "improvement_runs": improvement_runs}
 
@@ -861,7 +878,7 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     claim_best, chosen_on = claims_view(configs, best, select_seeds)
     claim_intervals = (intervals if claim_best is best else
                        claim_intervals_of(claim_best, bootstrap_reps, notes))
-    claims_md = claims.claims_section(claim_best, claim_intervals, chosen_on)
+    claims_md = claims.claims_section(claim_best, claim_intervals, chosen_on, every_seed=best)
     stability_md = claims.ranking_stability_section(best)
     images = write_plots(out, configs, best, smoothing, notes) if plots else []
     files += f2 + f3 + images

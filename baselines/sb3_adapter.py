@@ -20,7 +20,11 @@ reference trainer's schedule (``update_mode``, a grid key):
   learning_starts`` but updates only once ``num_timesteps > learning_starts``: with
   ``start_steps`` itself, epoch 0 would make no update and every evaluation would come one
   epoch of updates behind the reference agents'.  The price: the last warm-up step is the
-  untrained policy's instead of a uniform one.
+  untrained policy's instead of a uniform one.  SB3 ties its first update to the end of
+  the warm-up, where the reference trainer updates every epoch whose buffer holds a
+  batch: the two schedules agree when ``start_steps <= steps_per_epoch`` (the protocol's
+  1000 and 1000) and an epoch holds a batch (256).  With a longer warm-up (e.g. the
+  older protocol's 5000 steps) SB3 makes no update until it ends, and never catches up.
 * ``"interleaved"``: ``train_freq=1``, ``gradient_steps=1``, ``learning_starts`` =
   ``start_steps`` (SB3's usual way; it makes no update before ``learning_starts``, where
   the reference trainer's interleaved schedule starts once it holds a batch).
@@ -28,9 +32,11 @@ reference trainer's schedule (``update_mode``, a grid key):
 SB3's own defaults
 otherwise (SAC: lr 3e-4, γ 0.99, τ 0.005, automatic entropy with target −|A|, time-limit
 truncation bootstrapped).  SB3 uses one activation for actor and critic, so SafeCartpole's
-tanh Q network is not reproduced.  Any keyword of a sweep's ``--grid`` that is not one of
-``hidden``, ``replay_size``, ``batch_size`` goes to the SB3 constructor unchanged (e.g.
-``--grid learning_rate=1e-3,3e-4``).
+tanh Q network is not reproduced.  A sweep's ``--grid`` keys ``hidden``, ``replay_size``,
+``batch_size``, ``update_mode`` and ``policy`` are the adapter's; any other goes to the SB3
+constructor unchanged (e.g. ``--grid learning_rate=1e-3,3e-4``).  ``steps_per_epoch`` and
+``start_steps`` come from the harness (``--steps-per-epoch``, ``--start-steps``), never
+from a grid.
 
 Training safety violations are counted by a callback from ``info["cost"]``.  The adapter has
 no ``state_dict``: an interrupted SB3 run starts again from epoch 0 when the sweep resumes
@@ -124,6 +130,13 @@ class SB3Agent:
         from rllg_envs._errors import did_you_mean
 
         algo = check_algorithm(algorithm)
+        harness = sorted({"steps_per_epoch", "start_steps", "env_id"} & set(kwargs))
+        if harness:
+            raise ValueError(f"agent 'sb3:{algorithm}': {harness} come from the protocol (--steps-per-epoch, "
+                             "--start-steps, the task), not from --grid")
+        if kwargs.get("update_mode", "epoch") not in ("epoch", "interleaved"):
+            raise ValueError(f"agent 'sb3:{algorithm}': update_mode must be 'epoch' or 'interleaved', "
+                             f"got {kwargs['update_mode']!r}")
         known = ({p for p in inspect.signature(algo.__init__).parameters if p != "self"}
                  | {p for p in inspect.signature(cls.__init__).parameters if p not in ("self", "sb3_kwargs")})
         unknown = sorted(set(kwargs) - known)
@@ -178,24 +191,32 @@ def protocol_callback():
                 self.returns: list[float] = []
                 self.sums: dict[str, float] = {}
                 self.counts: dict[str, int] = {}
+                self._last_updates = None
 
             def _on_step(self) -> bool:
                 for info in self.locals.get("infos", ()):
                     self.violations += int(info.get("cost", 0.0) > 0)
                     if "episode" in info:  # Monitor's end-of-episode summary
                         self.returns.append(float(info["episode"]["r"]))
-                self._read_losses()
                 return True
 
-            def _on_training_end(self) -> None:
-                # The paper's epoch trains after the epoch's last step: its losses (SB3 logs
-                # their mean over the gradient steps) are only there once learn() ends.
-                self._read_losses(only_missing=True)
+            # SB3 trains between rollouts and logs each training call's mean losses with its
+            # update count: read once per training call, at the next rollout's start and at
+            # the end of learn() (the paper's epoch trains after the epoch's last step).
+            def _on_rollout_start(self) -> None:
+                self._read_losses()
 
-            def _read_losses(self, only_missing: bool = False) -> None:
+            def _on_training_end(self) -> None:
+                self._read_losses()
+
+            def _read_losses(self) -> None:
                 values = self.logger.name_to_value
+                updates = values.get("train/n_updates")
+                if updates is None or updates == self._last_updates:  # no training call since the last read
+                    return
+                self._last_updates = updates
                 for key, column in self.LOSSES.items():
-                    if key in values and not (only_missing and column in self.counts):
+                    if key in values:
                         self.sums[column] = self.sums.get(column, 0.0) + float(values[key])
                         self.counts[column] = self.counts.get(column, 0) + 1
 

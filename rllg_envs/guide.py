@@ -115,7 +115,7 @@ class Guide:
     def _as_batch(self, obs, method: str) -> tuple[np.ndarray, bool]:
         try:
             arr = np.asarray(obs, dtype=np.float32)
-        except (TypeError, ValueError) as err:  # a string, a ragged list, None
+        except (TypeError, ValueError) as err:  # a string, a ragged list (None becomes NaN: the shape check)
             raise TypeError(f"{self.name}.{method}: expected an observation array of floats, got "
                             f"{type(obs).__name__} ({err})") from None
         if arr.ndim == 1 and arr.shape[0] == self.obs_dim:

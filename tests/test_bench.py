@@ -567,6 +567,27 @@ def test_failed_runs_are_retried_and_listed(tmp_path):
     assert float(rows[0]["eval_return"]) == pytest.approx(0.0)  # acts 0.5, the optimum
 
 
+def test_sb3_losses_are_read_once_per_training_call():
+    """SB3 logs each training call's mean losses with its update count; the callback reads
+    each call once (at the next rollout and at the end of learn), whatever the schedule."""
+    pytest.importorskip("stable_baselines3")
+    from types import SimpleNamespace
+
+    from rllg_envs.baselines.sb3_adapter import protocol_callback
+
+    callback = protocol_callback()
+    values = {}
+    callback.model = SimpleNamespace(logger=SimpleNamespace(name_to_value=values))
+    callback._on_rollout_start()  # nothing trained yet
+    values.update({"train/n_updates": 1, "train/critic_loss": 2.0, "train/actor_loss": -1.0})
+    callback._on_rollout_start()
+    callback._on_rollout_start()  # no training call in between: not read twice
+    values.update({"train/n_updates": 3, "train/critic_loss": 4.0, "train/actor_loss": -3.0})
+    callback._on_training_end()  # the last call of learn(), after its last rollout
+    stats = callback.stats()
+    assert (stats["loss_q"], stats["loss_pi"]) == (3.0, -2.0)
+
+
 def test_sb3_adapter_short_run(tmp_path):
     pytest.importorskip("stable_baselines3", reason="the SB3 adapter needs stable-baselines3 (pip install 'rllg-envs[sb3]')")
     from rllg_envs.baselines.sb3_adapter import SB3Agent
@@ -583,6 +604,10 @@ def test_sb3_adapter_short_run(tmp_path):
             interleaved.kwargs["gradient_steps"]) == (123, 1, 1)
     with pytest.raises(ValueError, match="update_mode must be 'epoch' or 'interleaved'"):
         SB3Agent(None, None, None, seed=0, update_mode="epochs")
+    for grid, message in (({"update_mode": ["epochs"]}, "update_mode must be 'epoch' or 'interleaved'"),
+                          ({"steps_per_epoch": [500]}, r"\['steps_per_epoch'\] come from the protocol")):
+        with pytest.raises(ValueError, match=message):  # before the sweep starts, not in every run
+            bench.validate(bench.expand(["sb3:SAC"], ["RLLG/PointCircle-v0"], [0], grid))
     with pytest.raises(AgentLoadError, match="no algorithm 'NOPE'"):
         load_agent_class("sb3:NOPE")
     # A misspelt SB3 keyword fails the sweep before it starts (it was a TypeError in every run).
@@ -603,8 +628,8 @@ def test_sb3_adapter_short_run(tmp_path):
         assert [r_["train_violations"] for r_ in rows] == ["30", "60"]  # counted from info["cost"]
         assert [r_["eval_violations"] for r_ in rows] == ["4", "4"]
     sb3_rows = _rows(tmp_path / results[0]["run_id"])
-    # Epoch 0 has updated, as the reference agents' has (SB3 used to start one epoch behind),
-    # and its losses are read after the epoch's updates.
+    # Epoch 0 has updated (SB3 used to start one epoch behind the reference agents; here the
+    # reference's first epoch holds no batch of 256), and its losses are read after its updates.
     for row in sb3_rows:
         assert float(row["alpha"]) < 1.0 and not np.isnan(float(row["loss_q"]))
     rep = report.write_report(tmp_path, plots=False, bootstrap_reps=100)

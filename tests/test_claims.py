@@ -35,18 +35,28 @@ def test_jump_start_compares_the_first_epochs_with_sac():
 
 def test_jump_start_needs_both_guided_agents_enough_seeds_and_a_difference():
     early = [[5.0] * 5] * 3
-    flat = [[-1.0] * 5] * 3  # no agent found any reward: SAC and a guided agent are equal
+    flat = [[-1.0] * 5] * 3  # no reward found in the first epochs
     best = {(SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", flat), (SAFE_TASK, "sag"): _config(SAFE_TASK, "sag", early)}
     verdict, numbers = claims.jump_start(best)
-    assert verdict == "not settled" and numbers.endswith("(not run: PAG on cartpole)")
+    assert verdict == "not settled" and numbers.endswith("(missing: PAG on cartpole)")
     best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", early[:1])
     verdict, numbers = claims.jump_start(best)
     assert verdict == "not settled" and "(fewer than 2 seeds: PAG on cartpole (1))" in numbers
+    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", [[-9.0] * 5])  # one seed refutes nothing either
+    assert claims.jump_start(best)[0] == "not settled"
     best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", early)
     best[(CIRCLE, "sac")], best[(CIRCLE, "sag")], best[(CIRCLE, "pag")] = (
         _config(CIRCLE, a, flat) for a in ("sac", "sag", "pag"))
-    verdict, numbers = claims.jump_start(best)  # the tie says nothing; cartpole's jump-start holds
-    assert verdict == "holds" and "(equal to SAC, which says nothing: SAG on point-circle, PAG on point-circle)" in numbers
+    verdict, numbers = claims.jump_start(best)  # all three alike on point-circle: it tells nothing
+    assert verdict == "holds" and "(SAC and the guided agents alike, which says nothing: point-circle)" in numbers
+    best[(CIRCLE, "pag")] = _config(CIRCLE, "pag", early)  # now the task tells them apart: SAG gave no jump-start
+    verdict, numbers = claims.jump_start(best)
+    assert verdict == "does not hold" and "point-circle: SAC -1.0, SAG -1.0, PAG 5.0" in numbers
+    best = {(CIRCLE, "sag"): _config(CIRCLE, "sag", early), (SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", flat),
+            (SAFE_TASK, "sag"): _config(SAFE_TASK, "sag", early), (SAFE_TASK, "pag"): _config(SAFE_TASK, "pag", early)}
+    verdict, numbers = claims.jump_start(best)
+    assert verdict == "holds" and numbers.endswith("(no SAC to compare with: point-circle)")
+    assert numbers.startswith("mean evaluation return over epochs 0–4: cartpole: SAC -1.0, SAG 5.0, PAG 5.0")
 
 
 def test_stays_safe_needs_every_seed_of_sag_and_pag_clean():
@@ -139,6 +149,30 @@ def test_claims_read_a_chosen_agent_on_its_held_out_seeds_only():
     view, chosen_on = report.claims_view(configs, best, None)
     assert view is best and chosen_on == {(SAFE_TASK, "pag"): "same seeds"}
     assert "lean optimistic" in claims.claims_section(view, {}, chosen_on)
+    # A grid run on none of the selection seeds was chosen on all of its seeds: nothing is held out.
+    late = [_scored(SAFE_TASK, "pig", f"pig__beta={b}", [3, 4], aucs) for b, aucs in ((1, [0.5, 0.5]), (2, [0.6, 0.6]))]
+    best = report.select_best(late, select_seeds=[0, 1, 2])
+    view, chosen_on = report.claims_view(late, best, [0, 1, 2])
+    assert view is best and chosen_on == {(SAFE_TASK, "pig"): "same seeds"}
+    # A winner with only selection seeds: these claims have nothing of it to read, and say why.
+    only = [_scored(SAFE_TASK, "pag", f"pag__phi={p}", range(3), [a] * 3) for p, a in ((0.5, 0.9), (1.0, 0.5))]
+    best = report.select_best(only, select_seeds=[0, 1, 2])
+    view, chosen_on = report.claims_view(only, best, [0, 1, 2])
+    assert (SAFE_TASK, "pag") not in view and chosen_on == {(SAFE_TASK, "pag"): "no held-out seeds"}
+    assert "run on no other, so only the safety claim reads them" in claims.claims_section(view, {}, chosen_on, best)
+
+
+def test_the_safety_claim_reads_every_seed_of_a_chosen_agent():
+    """A selection seed can only add a violation: the held-out view must not hide one."""
+    curve = [[1.0]] * 5
+    best = {}
+    for task in (SAFE_TASK, CIRCLE):
+        best[(task, "sag")] = _config(task, "sag", curve, [0] * 5)
+        best[(task, "pag")] = _config(task, "pag", curve, [1, 0, 0, 0, 0])  # seed 0, a selection seed, violated
+    held_out = {k: (c.subset([s >= 3 for s in c.seeds]) if k[1] == "pag" else c) for k, c in best.items()}
+    assert claims.stays_safe(held_out)[0] == "holds"
+    section = claims.claims_section(held_out, {}, {(t, "pag"): "held-out" for t in (SAFE_TASK, CIRCLE)}, best)
+    assert "**SAG and PAG stay safe throughout learning: does not hold.**" in section
 
 
 def test_ranking_stability_reads_the_papers_agents_only():

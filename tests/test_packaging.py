@@ -35,14 +35,16 @@ def _tracked(folder: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory):
-    pytest.importorskip("setuptools")  # the dev extra installs it (>= 77)
+    pytest.importorskip("setuptools", minversion="77")  # the dev extra installs it; 77 reads the SPDX license
     tmp = tmp_path_factory.mktemp("wheel")
     src = tmp / "src"
     src.mkdir()
     for name in ("pyproject.toml", "README.md", "LICENSE", "MANIFEST.in"):
         shutil.copy(ROOT / name, src / name)
-    for folder in FOLDERS:
-        shutil.copytree(ROOT / folder, src / folder, ignore=shutil.ignore_patterns("__pycache__"))
+    for folder in FOLDERS:  # the clone's files only: a stray file of a working tree is not the wheel's business
+        for name in _tracked(folder):
+            (src / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(ROOT / name, src / name)
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation",
                     "-w", str(tmp / "dist"), str(src)], check=True, capture_output=True, text=True)
     (path,) = (tmp / "dist").glob("rllg_envs-*.whl")
@@ -101,7 +103,7 @@ def test_the_unpacked_wheel_works_from_another_directory(wheel, tmp_path):
 def test_the_sdist_carries_what_the_tests_and_the_docs_need(tmp_path):
     """MANIFEST.in: the whole suite with its helpers (conftest.py, toy_tasks.py, own_task/),
     the docs and the benchmark scripts the docs' tests read; not the committed results."""
-    pytest.importorskip("setuptools")
+    pytest.importorskip("setuptools", minversion="77")
     src = tmp_path / "src"
     src.mkdir()
     for name in ("pyproject.toml", "README.md", "LICENSE", "MANIFEST.in", "CHANGELOG.md", "mkdocs.yml"):
