@@ -20,7 +20,7 @@ _BALL_X = (-0.2, 0.2)
 class _Catch(ball_in_cup.BallInCup):
     """``catch`` with a configurable start height range, rejecting impossible starts.
 
-    With the lower range about 6 % of draws put the ball farther than the 0.3 rope from
+    With the lower range about 7 % of draws put the ball farther than the 0.3 rope from
     the cup; the stock contact check does not see that, so those are redrawn too.
     """
 
@@ -128,7 +128,7 @@ DIFFS = (
     "U(0.2, 0.5)): from the stock start the ball often just falls in, which makes "
     "exploration easy; from below, the sparse reward is the hard exploration problem the "
     "guide is for (the paper's modification).",
-    "Starts that over-stretch the 0.3 rope (about 6 % of draws from the lower range) are "
+    "Starts that over-stretch the 0.3 rope (about 7 % of draws from the lower range; 7.0 % of 20,000) are "
     "redrawn, as well as those in contact: dm_control's contact check does not see a "
     "stretched rope, and such a start is not a physical state.",
     "λ compares `ball_x` with `cup_x`; the authors' code compared `ball_x` with `cup_z`, a "

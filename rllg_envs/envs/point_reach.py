@@ -21,8 +21,9 @@ from rllg_envs.layouts import (
 )
 from rllg_envs.task import VIOLATION_REWARD, AgentDefaults, GuideEntry, TaskPage, declare
 
-#: Reach's physics: one 1/60 s step per env step, so that the contacts pybullet reports
-#: after a step are those of the whole step (it keeps only the last sub-step's).
+#: Reach's physics: one 1/60 s step per env step, as Bullet-Safety-Gym's reach task (with
+#: sub-steps pybullet would keep only the last sub-step's contacts).  Those contacts are
+#: found before the step integrates, i.e. at the step's start: see "Cost and safety".
 TIME_STEP = 1.0 / 60.0
 SUB_STEPS = 1
 
@@ -98,7 +99,13 @@ class PointReachEnv(BulletBallEnv):
     Walls are not obstacles.  pybullet's contact points include those within its contact
     margin, with a gap of up to 1–2 cm and no force; Bullet-Safety-Gym's boxes count
     those too (``Box.detect_collision``), so "touching" means coming within that margin
-    of a box (a ball at rest 1 cm from a face violates, 2 cm away it does not).
+    of a box (a ball at rest 1 cm from a face violates, 2 cm away it does not).  The
+    contacts pybullet reports after a step come from that step's collision detection,
+    which runs before the step moves the ball: a touch is flagged on the step after the
+    one that makes it (the ball is then a few cm into the box or already bouncing off),
+    and a first touch on an episode's last step goes uncounted.  Bullet-Safety-Gym reads
+    its contacts the same way (after ``stepSimulation``), and the committed results ran
+    so; a detection at the end of each step would need a new version of the task.
 
     ## Guide and confidence
     Repulsive scripted guide: away from the nearest obstacle along its quadrant's
