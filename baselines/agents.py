@@ -31,6 +31,7 @@ import numpy as np
 import torch
 
 from rllg_envs.baselines import networks as nets
+from rllg_envs.baselines.run_config import SCHEDULED_AGENTS
 from rllg_envs.baselines.sac import SAC, SACConfig, adam_step
 from rllg_envs.baselines.schedules import Schedule
 
@@ -287,7 +288,7 @@ class Residual(SAC):
 
 AGENTS = {cls.name: cls for cls in (SAC, SAG, NaiveSAG, PIG, PAG, RG, JSRL, Residual)}
 #: Agents whose β follows a schedule (and so accept --beta / --delta).
-SCHEDULED = {"pig", "pag", "rg"}
+SCHEDULED = set(SCHEDULED_AGENTS)
 
 
 def make_agent(name: str, config: SACConfig, schedule: Schedule | None, seed: int, compile: bool = True,

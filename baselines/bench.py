@@ -17,7 +17,7 @@ rest; asking for more ``--epochs`` than a complete run has extends it.  A run wh
 directory holds a different protocol (steps per epoch, evaluation episodes, start steps) is
 reported as failed rather than overwritten.
 
-Agents: the reference names (:data:`~rllg_envs.baselines.agents.AGENTS`), ``sb3:ALGO`` (the
+Agents: the reference names (:data:`~rllg_envs.baselines.run_config.AGENT_NAMES`), ``sb3:ALGO`` (the
 Stable-Baselines3 adapter) or ``module:Class`` (the protocol of
 :mod:`~rllg_envs.baselines.third_party`).  ``--grid KEY=V1,V2`` values apply to the agents
 they concern: ``phi`` to PAG, ``beta`` to PIG/PAG/RG, ``delta`` and ``schedule_period``
@@ -46,11 +46,17 @@ from pathlib import Path
 
 import rllg_envs
 from rllg_envs.baselines import report
-from rllg_envs.baselines.agents import AGENTS, SCHEDULED
 from rllg_envs.baselines.config import has_delta_schedule, task_defaults
 from rllg_envs.baselines.epoch_loop import atomic_write
 from rllg_envs.baselines.run_config import (
-    AGENT_PARAMS, SWITCHING_AGENTS, check_protocol_fields, protocol_default, schedule_conflict,
+    AGENT_NAMES,
+    AGENT_PARAMS,
+    GUIDE_AGENTS,
+    SCHEDULED_AGENTS,
+    SWITCHING_AGENTS,
+    check_protocol_fields,
+    protocol_default,
+    schedule_conflict,
 )
 
 #: Grid keys that only reference agents understand.
@@ -151,11 +157,11 @@ def resolve_tasks(tasks: list[str]) -> list[str]:
 
 def applies(agent: str, task: str, key: str) -> bool:
     """Whether grid key ``key`` is a hyper-parameter of ``agent`` on ``task`` (see the module docstring)."""
-    if agent in AGENTS:
+    if agent in AGENT_NAMES:
         if key == "phi":
             return agent == "pag"
         if key == "beta":
-            return agent in SCHEDULED
+            return agent in SCHEDULED_AGENTS
         if key in ("delta", "schedule_period"):
             return has_delta_schedule(agent, task)
         if key == "lambda_threshold":
@@ -190,10 +196,10 @@ def expand(agents: list[str], tasks: list[str], seeds: list[int], grid: dict[str
 
 def check_agent(agent: str) -> None:
     """Fail early, in the driver, for an unknown name or a bad ``module:Class``."""
-    if agent in AGENTS:
+    if agent in AGENT_NAMES:
         return
     if ":" not in agent:
-        raise ValueError(f"unknown agent {agent!r}: use one of {sorted(AGENTS)}, sb3:ALGO or module:Class")
+        raise ValueError(f"unknown agent {agent!r}: use one of {sorted(AGENT_NAMES)}, sb3:ALGO or module:Class")
     from rllg_envs.baselines.third_party import load_agent_class
 
     load_agent_class(agent)
@@ -206,7 +212,7 @@ def check_guides(specs: list[RunSpec]) -> None:
 
     problems = []
     for agent, task in sorted({(s.agent, s.task) for s in specs}):
-        needs = AGENTS[agent].uses_guide if agent in AGENTS else _third_party_uses_guide(agent)
+        needs = agent in GUIDE_AGENTS if agent in AGENT_NAMES else _third_party_uses_guide(agent)
         if not needs:
             continue
         spec = lookup(task)
@@ -241,7 +247,7 @@ def _protocol_diff(spec: RunSpec, run_dir: Path) -> dict:
 def _schedule_conflict(spec: RunSpec, run_dir: Path) -> str | None:
     """Why continuing the checkpoint in ``run_dir`` under ``spec`` would change its β
     schedule (a period scaled by ``schedule_period=auto`` to another budget), or ``None``."""
-    if spec.agent not in AGENTS or not (run_dir / "checkpoint.pt").exists() or not (run_dir / "config.json").exists():
+    if spec.agent not in AGENT_NAMES or not (run_dir / "checkpoint.pt").exists() or not (run_dir / "config.json").exists():
         return None
     return schedule_conflict(json.loads((run_dir / "config.json").read_text()),
                              _train_config(spec, run_dir).beta_schedule())
@@ -266,7 +272,7 @@ def planned(spec: RunSpec, out) -> tuple[str, int]:
         done = int(json.loads((d / "summary.json").read_text())["epochs"])
         if done >= spec.epochs:
             return ("complete" if done == spec.epochs else "conflict"), done
-    checkpoint = "checkpoint.pt" if spec.agent in AGENTS else "checkpoint.pkl"
+    checkpoint = "checkpoint.pt" if spec.agent in AGENT_NAMES else "checkpoint.pkl"
     if (d / checkpoint).exists() and (d / "metrics.csv").exists() and (d / "config.json").exists():
         if _schedule_conflict(spec, d):
             return "conflict", 0
@@ -328,13 +334,13 @@ def _run(spec: RunSpec, run_dir: Path) -> str:
     spec_path.write_text(json.dumps(spec.to_json(), indent=2))
     (run_dir / "versions.json").write_text(json.dumps(package_versions(), indent=2))
     started = (run_dir / "metrics.csv").exists()
-    resumed = (_run_reference if spec.agent in AGENTS else _run_third_party)(spec, run_dir, started)
+    resumed = (_run_reference if spec.agent in AGENT_NAMES else _run_third_party)(spec, run_dir, started)
     write_summary(spec, run_dir)
     return "resumed" if resumed else "complete"
 
 
 def _train_config(spec: RunSpec, run_dir: Path):
-    from rllg_envs.baselines.trainer import TrainConfig
+    from rllg_envs.baselines.run_config import TrainConfig  # torch-free: a dry run validates without torch
 
     p = spec.protocol
     return TrainConfig(agent=spec.agent, env=spec.task, seed=spec.seed, epochs=spec.epochs,
@@ -357,7 +363,7 @@ def validate(specs: list[RunSpec]) -> None:
     sweep before anything is created, not every run after it is launched."""
     for spec in specs:
         try:
-            (_train_config if spec.agent in AGENTS else _protocol_config)(spec, Path(".")).validate()
+            (_train_config if spec.agent in AGENT_NAMES else _protocol_config)(spec, Path(".")).validate()
         except (TypeError, ValueError) as err:
             raise ValueError(f"{spec.run_id}: {err}") from None
 

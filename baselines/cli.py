@@ -119,7 +119,8 @@ def _dry_run_listing(specs, out: str) -> dict[str, int] | None:
 
 
 def _bench(args) -> int:
-    _need_torch("bench")
+    if not args.dry_run:  # a dry run only plans and prices (e.g. on a cluster's login node)
+        _need_torch("bench")
     from rllg_envs.baselines import bench
 
     protocol = bench.Protocol(**run_config.from_args(args, PROTOCOL_OPTIONS))

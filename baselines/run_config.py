@@ -27,6 +27,10 @@ AGENT_NAMES = ("sac", "sag", "naive-sag", "pig", "pag", "rg", "jsrl", "residual"
 
 #: The agents that switch to the guide where λ(s) ≥ λ⁻ (the only readers of ``lambda_threshold``).
 SWITCHING_AGENTS = ("sag", "naive-sag", "pag")
+#: Agents whose β follows a schedule (and so accept --beta / --delta).
+SCHEDULED_AGENTS = ("pig", "pag", "rg")
+#: The agents that read the guide (every one but SAC; their classes say so too, ``uses_guide``).
+GUIDE_AGENTS = tuple(a for a in AGENT_NAMES if a != "sac")
 #: How an epoch's updates are scheduled (see the module docstring).
 UPDATE_MODES = ("epoch", "interleaved")
 #: Options that only one agent reads.

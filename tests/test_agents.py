@@ -9,7 +9,7 @@ import torch
 pytest.importorskip("torch")
 
 from rllg_envs.baselines import networks as nets  # noqa: E402
-from rllg_envs.baselines.agents import AGENTS, make_agent  # noqa: E402
+from rllg_envs.baselines.agents import AGENTS, _Scheduled, make_agent  # noqa: E402
 from rllg_envs.baselines.config import beta_schedule  # noqa: E402
 from rllg_envs.baselines.replay import ReplayBuffer  # noqa: E402
 from rllg_envs.baselines.sac import SACConfig  # noqa: E402
@@ -51,6 +51,10 @@ def test_agent_names():
     from rllg_envs.baselines.cli import AGENT_NAMES
 
     assert set(AGENT_NAMES) == set(AGENTS)  # the CLI offers every agent
+    # The torch-free lists the harness reads (rllg bench --dry-run without torch) say what the classes say.
+    from rllg_envs.baselines import run_config
+    assert set(run_config.GUIDE_AGENTS) == {n for n, cls in AGENTS.items() if cls.uses_guide}
+    assert set(run_config.SCHEDULED_AGENTS) == {n for n, cls in AGENTS.items() if issubclass(cls, _Scheduled)}
     with pytest.raises(ValueError, match="unknown agent"):
         make_agent("dqn", _config(), None, 0, compile=False)
 

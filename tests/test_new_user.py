@@ -282,3 +282,23 @@ def test_a_third_party_agent_gets_the_env_s_own_guide(tmp_path):
         np.testing.assert_array_equal(trainer.guide.action(obs), info["guide_action"])
     finally:
         trainer.close()
+
+
+def test_a_dry_run_plans_and_prices_without_torch(tmp_path):
+    """A cluster's login node may lack torch: `rllg bench --dry-run` only plans and prices;
+    a real sweep without torch says how to install it, and creates nothing."""
+    import subprocess
+    import sys
+
+    script = ("import sys; sys.modules['torch'] = None\n"  # every `import torch` fails, as without it
+              "from rllg_envs.baselines.cli import main\n"
+              "sys.exit(main(sys.argv[1:]))\n")
+    out = str(tmp_path / "sweep")
+    dry = subprocess.run([sys.executable, "-c", script, "bench", "--preset", "paper", "--epochs", "2", "--seeds", "0",
+                          "--out", out, "--dry-run"], capture_output=True, text=True)
+    assert dry.returncode == 0, dry.stderr
+    assert "estimated cost:" in dry.stdout and "core-hours" in dry.stdout
+    real = subprocess.run([sys.executable, "-c", script, "bench", "--agent", "sag", "--task", "RLLG/PointMass-v0",
+                           "--epochs", "1", "--seeds", "0", "--out", out], capture_output=True, text=True)
+    assert real.returncode != 0 and "needs the agents extra (torch)" in real.stderr
+    assert not (tmp_path / "sweep").exists()
