@@ -521,7 +521,8 @@ def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Pa
           "choose among those run on them, where the agent has several.\n\n")
     md += _markdown(["task", "agent", "chosen configuration", "selection seeds", "held-out seeds", "shift",
                      "held-out choice"], rows)
-    # The median (of the unrounded shifts: "-0.00" is negative, "+0.00" not): one task's AUC scale (Point-Reach's CR* near 0) must not decide the summary.
+    # The median, of the unrounded shifts ("-0.00" is negative): one task's AUC scale
+    # (Point-Reach's CR* near 0) must not decide the summary.
     md += (f"\nMedian shift over the {len(shifts)} rows: {np.median(shifts):+.2f}; negative in "
            f"{sum(s < 0 for s in shifts)} of them.\n")
     (out / "heldout.md").write_text(md)
@@ -606,12 +607,11 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
         for a in agents:
             if not all((t, a) in best for t in ts):
                 continue
-            counts = [len(best[(t, a)].auc) for t in ts]
-            n = min(counts)
-            if n < max(counts) and len(ts) == len(tasks):  # said once, for the all-task scope
-                notes.append(f"rliable, {scope}: {agent_name(a)}'s chosen configurations have {n}–{max(counts)} "
+            scores[a], most = _runs_by_task(best, a, ts)
+            n = scores[a].shape[0]
+            if n < most and len(ts) == len(tasks):  # said once, for the all-task scope
+                notes.append(f"rliable, {scope}: {agent_name(a)}'s chosen configurations have {n}–{most} "
                              f"runs per task; the first {n} of each are used")
-            scores[a] = np.stack([best[(t, a)].auc[:n] for t in ts], axis=1)  # (runs, tasks)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             with _seeded_numpy_global():
@@ -636,6 +636,14 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
                                      "mean_low", "mean_high"], csv_rows)
     return md, files, {"iqm": overall, "improvement": improvement, "iqm_runs": overall_runs, "iqm_tasks": len(tasks),
                        "improvement_runs": improvement_runs}
+
+
+def _runs_by_task(best, agent: str, tasks) -> tuple[np.ndarray, int]:
+    """rliable's ``(runs, tasks)`` matrix of an agent's AUCs: the first runs of each task, as
+    many as the task with the fewest has; and the most runs a task has."""
+    counts = [len(best[(t, agent)].auc) for t in tasks]
+    n = min(counts)
+    return np.stack([best[(t, agent)].auc[:n] for t in tasks], axis=1), max(counts)
 
 
 def claims_view(configs, best, select_seeds) -> tuple[dict, dict]:
@@ -685,11 +693,9 @@ def claim_intervals_of(best, reps: int, notes: list[str]) -> dict:
         scores = {}
         for a in sorted({a for _, a in best}, key=agent_key):
             if all((t, a) in best for t in tasks):
-                counts = [len(best[(t, a)].auc) for t in tasks]
-                n = min(counts)
-                if n < max(counts):
-                    uneven.append(f"{agent_name(a)} ({n}–{max(counts)})")
-                scores[a] = np.stack([best[(t, a)].auc[:n] for t in tasks], axis=1)
+                scores[a], most = _runs_by_task(best, a, tasks)
+                if scores[a].shape[0] < most:
+                    uneven.append(f"{agent_name(a)} ({scores[a].shape[0]}–{most})")
         if scores:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
