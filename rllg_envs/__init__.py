@@ -24,7 +24,8 @@ _ROOT = _HERE.parent
 
 
 def _is_source_checkout(root: _Path) -> bool:
-    if (_HERE / "guides").is_dir() or not (root / "guides" / "__init__.py").is_file():
+    """Whether ``root`` is this project's clone: its guides/ package beside our pyproject.toml."""
+    if not (root / "guides" / "__init__.py").is_file():
         return False
     try:
         return 'name = "rllg-envs"' in (root / "pyproject.toml").read_text(encoding="utf-8")
@@ -32,7 +33,7 @@ def _is_source_checkout(root: _Path) -> bool:
         return False
 
 
-if _is_source_checkout(_ROOT):
+if not (_HERE / "guides").is_dir() and _is_source_checkout(_ROOT):
     __path__.append(str(_ROOT))  # rllg_envs.guides -> guides/, rllg_envs.baselines -> baselines/
 
 

@@ -162,7 +162,10 @@ def test_decide_reads_a_file_from_before_sac_measurements(tmp_path):
 
 def test_recipe_ships_only_into_a_clone(tmp_path, monkeypatch):
     """Installed from a wheel, the weights folder belongs to pip: the recipe never writes there."""
-    assert recipes.ships_from_source()  # this checkout: guides/weights beside pyproject.toml
+    # Whichever copy pytest imported (a clone's editable install, or a wheel in site-packages as
+    # in CI), the decision is the folder's: a clone's guides/weights sits beside pyproject.toml.
+    monkeypatch.setattr(recipes, "WEIGHTS_DIR", ROOT / "guides" / "weights")
+    assert recipes.ships_from_source()
     installed = tmp_path / "site-packages" / "rllg_envs" / "guides" / "weights"
     installed.mkdir(parents=True)
     monkeypatch.setattr(recipes, "WEIGHTS_DIR", installed)
