@@ -42,7 +42,7 @@ from rllg_envs import confidence
 from rllg_envs.baselines.epoch_loop import versions
 from rllg_envs.baselines.trainer import TrainConfig, Trainer
 from rllg_envs.episodes import run_episodes
-from rllg_envs.guides.trained import MANIFEST, WEIGHTS_DIR, MLPPolicyGuide, read_manifest, sha256_of
+from rllg_envs.guides.trained import MANIFEST, SHIPPED, WEIGHTS_DIR, MLPPolicyGuide, read_manifest, sha256_of
 from rllg_envs.layouts import PointFallObs, PointMassObs
 from rllg_envs.registration import task_spec
 
@@ -57,9 +57,7 @@ class Recipe:
     seed: int
     epochs: int  # 1000 env steps each
     snapshots: tuple[int, ...]  # epochs (1-based: after this many) whose actor is exported
-    confidence: str  # λ function name in rllg_envs.confidence
     rule: str  # how the snapshot is chosen (also written to the manifest)
-    action_scale: tuple[float, ...] | None = None
     eval_kwargs: dict = field(default_factory=dict)  # the task the guide serves
 
 
@@ -68,21 +66,22 @@ RECIPES = {
     # early), chosen by its quality on the modified below-the-cup task.
     "ball_in_cup": Recipe(
         task="RLLG/BallInCup-v0", train_task="RLLG/BallInCupStockStart-v0", seed=0, epochs=40,
-        snapshots=tuple(range(16, 41, 2)), confidence="ball_in_cup",
+        snapshots=tuple(range(16, 41, 2)),
         rule="in band (mean return in [450, 800], >= 2 episodes never catching); mean closest to 632 (the authors' guide)",
     ),
     # Trained to reach the big goal (radius 0.1); serves the stock 0.015 task.
     "point_mass": Recipe(
         task="RLLG/PointMass-v0", train_task="RLLG/PointMassBigGoal-v0", seed=0, epochs=25,
-        snapshots=(15, 20, 25), confidence="point_mass",
+        snapshots=(15, 20, 25),
         rule="in band (reaches the 0.1 region in most episodes, mean return < 300 on the 0.015 task); "
              "then the most episodes reaching it, then the lowest return on the 0.015 task (the authors' guide "
              "got close but scored ~19.7)",
     ),
-    # Trained on the push-the-block reward; used with its forward command ×0.2.
+    # Trained on the push-the-block reward; used with its forward command ×0.2 (its λ and
+    # action scale, like every shipped guide's, are the code's: rllg_envs.guides.trained.SHIPPED).
     "point_fall": Recipe(
         task="RLLG/PointFall-v0", train_task="RLLG/PointFallPush-v0", seed=0, epochs=40,
-        snapshots=tuple(range(30, 41)), confidence="point_fall", action_scale=(0.2, 1.0),
+        snapshots=tuple(range(30, 41)),
         rule="in band (share of episodes pushing the block fully at 0.2 speed in [0.2, 0.6]); closest to 0.4",
     ),
 }
@@ -184,10 +183,12 @@ def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 
 def guide_from_arrays(name: str, arrays: dict[str, np.ndarray]) -> MLPPolicyGuide:
-    recipe = RECIPES[name]
+    shipped = SHIPPED[name]
     n = len(arrays) // 2
     layers = [(arrays[f"w{i}"], arrays[f"b{i}"]) for i in range(n)]
-    return MLPPolicyGuide(layers, getattr(confidence, recipe.confidence), "relu", recipe.action_scale, f"{name}_guide")
+    guide = MLPPolicyGuide(layers, shipped.confidence, shipped.activation, shipped.action_scale, f"{name}_guide")
+    guide.task_id = shipped.serves
+    return guide
 
 
 # --- training ---------------------------------------------------------------------------
@@ -298,7 +299,8 @@ def run(name: str, out: Path, write: bool = True, select_only: bool = False, epo
         "sha256": sha256_of(snaps[chosen]),
         "architecture": {"layers": [obs_dim, *info["hidden"], act2], "activation": info["activation"],
                          "output": "[mean, log_std] of a tanh-Gaussian; the guide acts clip(action_scale * tanh(mean), -1, 1)"},
-        "use": {"confidence": recipe.confidence, "action_scale": list(recipe.action_scale) if recipe.action_scale else None},
+        "use": {"confidence": SHIPPED[name].confidence.__name__,
+                "action_scale": list(SHIPPED[name].action_scale) if SHIPPED[name].action_scale else None},
         "trained_on": {"id": recipe.task, "kwargs": _variant_kwargs(recipe), "variant": recipe.train_task},
         "serves": {"id": recipe.task, "kwargs": recipe.eval_kwargs},
         "command": f"python -m rllg_envs.baselines.recipes {name}",

@@ -7,10 +7,14 @@ command ×0.2) and clipped to [-1, 1].  Its confidence is the task's λ.
 
 Weights live in ``weights/<name>.npz`` (arrays ``w0, b0, w1, b1, ...``; ``w`` shaped
 ``(in, out)``) next to ``weights/manifest.json``, which records for every file its
-sha256, the architecture, the task it was trained on, the command that reproduces it,
-the seed, the number of env steps and the measured quality.  Loading checks all of
-that, so a missing, truncated or edited file fails loudly, naming the file, instead of
-giving a silently different guide.  No torch is needed here.
+sha256, the architecture, how the guide is used (its λ and action scale), the task it
+serves and was trained on, the command that reproduces it, the seed, the number of env
+steps and the measured quality.  Loading checks the file's sha256, its layer shapes
+against the architecture, that its weights are finite, and that the entry's task, λ,
+action scale and activation are the ones this release's code expects (:data:`SHIPPED`;
+the sha256 covers the ``.npz`` only).  So a missing, truncated or edited file, or an
+edited entry, fails loudly, naming the file, instead of giving a silently different
+guide.  No torch is needed here.
 """
 
 from __future__ import annotations
@@ -19,7 +23,9 @@ import hashlib
 import io
 import json
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -60,6 +66,24 @@ def mlp_forward(layers, x: np.ndarray, activation: str, product=exact_product) -
 
 class GuideWeightsError(RuntimeError):
     """A shipped weight file is missing, damaged, or disagrees with its manifest entry."""
+
+
+@dataclass(frozen=True)
+class ShippedGuide:
+    """What this release's code expects of a shipped guide; its manifest entry must agree."""
+
+    serves: str  # the task id
+    confidence: Callable[[np.ndarray], np.ndarray]  # the task's λ
+    action_scale: tuple[float, ...] | None = None  # per action dimension (None: 1)
+    activation: str = "relu"
+
+
+SHIPPED = {
+    "ball_in_cup": ShippedGuide("RLLG/BallInCup-v0", confidence.ball_in_cup),
+    "point_mass": ShippedGuide("RLLG/PointMass-v0", confidence.point_mass),
+    # The paper's Point-Fall guide pushes the block at a fifth of its speed.
+    "point_fall": ShippedGuide("RLLG/PointFall-v0", confidence.point_fall, action_scale=(0.2, 1.0)),
+}
 
 
 def sha256_of(path: Path) -> str:
@@ -139,15 +163,19 @@ class MLPPolicyGuide(Guide):
     def __init__(self, layers, confidence_fn, activation: str = "relu", action_scale=None, name: str = "mlp_guide"):
         if activation not in ACTIVATIONS:
             raise ValueError(f"{name}: unknown activation {activation!r}; use one of {sorted(ACTIVATIONS)}")
+        layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in layers]
+        _check_layers(layers, name)
         obs_dim, out_dim = layers[0][0].shape[0], layers[-1][0].shape[1]
         if out_dim % 2:
             raise ValueError(f"{name}: the last layer must output [mean, log_std], got {out_dim} values")
         super().__init__(obs_dim, out_dim // 2, name)
-        self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in layers]
+        self.layers = layers
         self.activation = activation
         scale = np.ones(self.action_dim) if action_scale is None else np.asarray(action_scale, dtype=np.float32)
         if scale.shape != (self.action_dim,):
             raise ValueError(f"{name}: action_scale must have {self.action_dim} values, got {scale.shape}")
+        if not ((scale > 0) & (scale <= 1)).all():  # NaN fails too
+            raise ValueError(f"{name}: action_scale must be in (0, 1] per dimension, got {scale.tolist()}")
         self.action_scale = scale.astype(np.float32)
         self.confidence_fn = confidence_fn
 
@@ -162,8 +190,31 @@ class MLPPolicyGuide(Guide):
         return self.confidence_fn(obs)
 
 
+def _check_layers(layers, name: str) -> None:
+    """``(w, b)`` pairs that chain, ``w`` 2-d ``(in, out)`` and ``b`` ``(out,)``, all finite."""
+    if not layers:
+        raise ValueError(f"{name}: an MLP needs at least one (w, b) layer")
+    fan_in = layers[0][0].shape[0] if layers[0][0].ndim == 2 else None
+    for i, (w, b) in enumerate(layers):
+        if w.ndim != 2 or w.shape[0] != fan_in or b.shape != (w.shape[1],):
+            raise ValueError(f"{name}: layer {i} must be w ({fan_in}, out) and b (out,) to chain, "
+                             f"got w {w.shape}, b {b.shape}")
+        if not (np.isfinite(w).all() and np.isfinite(b).all()):
+            raise ValueError(f"{name}: layer {i} holds NaN or inf values")
+        fan_in = w.shape[1]
+
+
+def _scale_of(value) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    if not isinstance(value, (list, tuple)):
+        raise TypeError(value)
+    return tuple(float(v) for v in value)
+
+
 def load_guide(name: str, weights_dir: Path = WEIGHTS_DIR) -> MLPPolicyGuide:
-    """The shipped guide ``name`` (``weights/<name>.npz``), checked against the manifest."""
+    """The shipped guide ``name`` (``weights/<name>.npz``), checked against the manifest
+    and, for the guides this release ships (:data:`SHIPPED`), the manifest against the code."""
     weights_dir = Path(weights_dir)
     manifest = read_manifest(weights_dir / "manifest.json")
     file = f"{name}.npz"
@@ -171,18 +222,34 @@ def load_guide(name: str, weights_dir: Path = WEIGHTS_DIR) -> MLPPolicyGuide:
         raise GuideWeightsError(f"guide manifest {weights_dir / 'manifest.json'} has no entry for {file}")
     entry = manifest[file]
     layers = load_weights(weights_dir / file, entry)
-    use = entry["use"]
+    use, where = entry["use"], f"the guide manifest's entry for {weights_dir / file}"
     confidence_fn = getattr(confidence, use["confidence"], None)
-    if not callable(confidence_fn):
-        raise GuideWeightsError(f"the guide manifest's entry for {file} names confidence function "
-                                f"{use['confidence']!r}, which rllg_envs.confidence does not have")
-    return MLPPolicyGuide(
-        layers,
-        confidence_fn,
-        activation=entry["architecture"]["activation"],
-        action_scale=use.get("action_scale"),
-        name=f"{name}_guide",
-    )
+    if confidence_fn not in confidence.LAMBDAS:
+        raise GuideWeightsError(f"{where} names confidence function {use['confidence']!r}, not one of the "
+                                f"tasks' λ in rllg_envs.confidence {[f.__name__ for f in confidence.LAMBDAS]}")
+    try:
+        scale = _scale_of(use.get("action_scale"))
+    except (TypeError, ValueError):
+        raise GuideWeightsError(f"{where}: use.action_scale must be null or a list of numbers, "
+                                f"got {use.get('action_scale')!r}") from None
+    serves = entry.get("serves", {}).get("id") if isinstance(entry.get("serves"), dict) else None
+    expected = SHIPPED.get(name)
+    if expected is not None:
+        found = {"serves.id": serves, "use.confidence": use["confidence"], "use.action_scale": scale,
+                 "architecture.activation": entry["architecture"]["activation"]}
+        wanted = {"serves.id": expected.serves, "use.confidence": expected.confidence.__name__,
+                  "use.action_scale": expected.action_scale, "architecture.activation": expected.activation}
+        wrong = [f"{k} is {found[k]!r}, this release's code expects {wanted[k]!r}" for k in found if found[k] != wanted[k]]
+        if wrong:
+            raise GuideWeightsError(f"{where} disagrees with the code: {'; '.join(wrong)} "
+                                    "(the manifest is edited or from another release)")
+    try:
+        guide = MLPPolicyGuide(layers, confidence_fn, activation=entry["architecture"]["activation"],
+                               action_scale=scale, name=f"{name}_guide")
+    except ValueError as err:
+        raise GuideWeightsError(f"{where}: {err}") from None
+    guide.task_id = serves
+    return guide
 
 
 # --- factories of the task table (rllg_envs.registration) ------------------------------

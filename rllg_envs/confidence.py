@@ -85,6 +85,10 @@ def point_fall(obs: np.ndarray) -> np.ndarray:
     return (obs[:, PointFallObs.BLOCK_DY] < 1.0).astype(np.float32)
 
 
+#: The six tasks' λ functions (a manifest of trained guides may only name one of these).
+LAMBDAS = (ball_in_cup, point_mass, safe_cartpole, point_circle, point_reach, point_fall)
+
+
 # --- margins: signed distances to each λ boundary, for the soft-λ knob -------------------
 # λ(s) = 1 exactly where margin(s) > 0 (up to ties on the boundary itself).  Units are the
 # task's natural ones, so a soft-λ width reads as "metres of qpos", "block offset", etc.

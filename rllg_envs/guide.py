@@ -42,7 +42,15 @@ __all__ = [
 
 
 class Guide:
-    """Base class of local guides (see the module docstring for the contract)."""
+    """Base class of local guides (see the module docstring for the contract).
+
+    ``task_id``: the task a declaration's guide was made for (``make_guide`` and the envs
+    set it; ``None`` for a user's own guide).  An env refuses a guide made for another task,
+    since two tasks with the same dimensions (Ball-in-Cup and Point-Circle) would otherwise
+    accept each other's guide and train on a meaningless one.
+    """
+
+    task_id: str | None = None
 
     def __init__(self, obs_dim: int, action_dim: int, name: str = "guide"):
         if obs_dim < 1 or action_dim < 1:
@@ -114,10 +122,15 @@ class Guide:
 
     def _as_batch(self, obs, method: str) -> tuple[np.ndarray, bool]:
         try:
-            arr = np.asarray(obs, dtype=np.float32)
-        except (TypeError, ValueError) as err:  # a string, a ragged list (None becomes NaN: the shape check)
-            raise TypeError(f"{self.name}.{method}: expected an observation array of floats, got "
+            raw = obs if isinstance(obs, np.ndarray) else np.asarray(obs)
+        except (TypeError, ValueError) as err:  # a ragged list
+            raise TypeError(f"{self.name}.{method}: expected an observation array of real numbers, got "
                             f"{type(obs).__name__} ({err})") from None
+        if raw.dtype.kind not in "fiub":
+            # float32 would take strings ("0.5"), drop imaginary parts and read dates as numbers.
+            raise TypeError(f"{self.name}.{method}: expected an observation array of real numbers, got "
+                            f"{type(obs).__name__} of dtype {raw.dtype}")
+        arr = raw.astype(np.float32, copy=False)
         if arr.ndim == 1 and arr.shape[0] == self.obs_dim:
             batch, single = arr[None], True
         elif arr.ndim == 2 and arr.shape[1] == self.obs_dim:
@@ -210,14 +223,19 @@ class CompositeGuide(Guide):
                 )
         super().__init__(guides[0].obs_dim, guides[0].action_dim, name)
         self.guides = guides
+        tasks = {g.task_id for g in guides}
+        self.task_id = tasks.pop() if len(tasks) == 1 else None
 
+    # Each part's output is checked under its own name: a part's λ of -5 would vanish in the max.
     def _stacked_confidence(self, obs):
-        return np.stack([np.asarray(g._confidence(obs), dtype=np.float32) for g in self.guides])
+        n = len(obs)
+        return np.stack([g._checked_confidence(g._confidence(obs), n, "confidence") for g in self.guides])
 
     def _action(self, obs):
+        n = len(obs)
         best = np.argmax(self._stacked_confidence(obs), axis=0)
-        actions = np.stack([np.asarray(g._action(obs), dtype=np.float32) for g in self.guides])
-        return actions[best, np.arange(len(obs))]
+        actions = np.stack([g._checked_action(g._action(obs), n, "action") for g in self.guides])
+        return actions[best, np.arange(n)]
 
     def _confidence(self, obs):
         return self._stacked_confidence(obs).max(axis=0)
@@ -248,7 +266,8 @@ def observation_noise(obs: np.ndarray, action_dim: int, seed: int) -> np.ndarray
     fixed random perturbation field over observations, i.i.d.-looking across distinct
     observations; revisiting the exact same observation gives the same draw.
     """
-    bits = np.ascontiguousarray(obs, dtype=np.float32).view(np.uint32).astype(np.uint64)
+    # + 0.0 turns -0.0 into +0.0: observations that compare equal get the same draw.
+    bits = (np.ascontiguousarray(obs, dtype=np.float32) + np.float32(0.0)).view(np.uint32).astype(np.uint64)
     h = np.full(len(bits), _mix64(np.array([seed], dtype=np.uint64) + _GOLDEN)[0], dtype=np.uint64)
     for col in bits.T:
         h = _mix64(h ^ col) + _GOLDEN
@@ -267,31 +286,42 @@ class DegradedGuide(Guide):
             raise TypeError(f"degrade: {base!r} is not a Guide")
         super().__init__(base.obs_dim, base.action_dim, f"{base.name}_degraded")
         self.base = base
-        self.noise = float(noise)
+        self.task_id = base.task_id
+        self.noise = _real_number(noise, "noise", base.name)
         self.bias = self._per_dim(bias, "bias")
         self.slowdown = self._per_dim(slowdown, "slowdown")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise ValueError(f"degrade: seed must be an integer, got {seed!r}")
+            raise ValueError(f"degrade({base.name}): seed must be an integer, got {seed!r}")
         self.seed = int(seed)
         if self.noise < 0 or not np.isfinite(self.noise):
-            raise ValueError(f"degrade: noise must be a finite std >= 0, got {noise}")
+            raise ValueError(f"degrade({base.name}): noise must be a finite std >= 0, got {noise}")
         if np.any(self.slowdown < 0):
-            raise ValueError(f"degrade: slowdown must be >= 0, got {slowdown}")
+            raise ValueError(f"degrade({base.name}): slowdown must be >= 0, got {slowdown}")
         if not 0 <= self.seed < 2**64:
-            raise ValueError(f"degrade: seed must be in [0, 2**64), got {seed}")
+            raise ValueError(f"degrade({base.name}): seed must be in [0, 2**64), got {seed}")
         if soft_lambda is not None:
-            if not (np.isfinite(float(soft_lambda)) and float(soft_lambda) > 0):
-                raise ValueError(f"degrade: soft_lambda is a ramp width and must be finite and > 0, got {soft_lambda}")
+            width = _real_number(soft_lambda, "soft_lambda", base.name)
+            if not (np.isfinite(width) and width > 0):
+                raise ValueError(f"degrade({base.name}): soft_lambda is a ramp width and must be finite and > 0, "
+                                 f"got {soft_lambda}")
             if margin is None:
-                raise ValueError("degrade: soft_lambda needs margin, the signed distance to the λ boundary "
-                                 "(make_guide(task, quality=...) passes the task's own)")
+                raise ValueError(f"degrade({base.name}): soft_lambda needs margin, the signed distance to the λ "
+                                 "boundary (a task declaration's margin)")
         self.soft_lambda = None if soft_lambda is None else float(soft_lambda)
         self.margin = margin
 
     def _per_dim(self, value, what):
-        v = np.broadcast_to(np.asarray(value, dtype=np.float32), (self.base.action_dim,)).copy()
+        where = f"degrade({self.base.name}): {what}"
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "fiu":
+            raise TypeError(f"{where} must be a number or {self.base.action_dim} numbers, got {value!r}")
+        try:
+            v = np.broadcast_to(raw.astype(np.float32), (self.base.action_dim,)).copy()
+        except ValueError:
+            raise ValueError(f"{where} must be a number or one per action dimension, shape ({self.base.action_dim},); "
+                             f"got shape {raw.shape}") from None
         if not np.all(np.isfinite(v)):
-            raise ValueError(f"degrade: {what} must be finite, got {value}")
+            raise ValueError(f"{where} must be finite, got {value}")
         return v
 
     def _action(self, obs):
@@ -304,6 +334,13 @@ class DegradedGuide(Guide):
         if self.soft_lambda is None:
             return self.base._confidence(obs)
         return soft(self.margin(obs), self.soft_lambda)
+
+
+def _real_number(value, knob: str, guide_name: str) -> float:
+    """``value`` as a float, if it is a real number (not a bool, a string or None)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"degrade({guide_name}): {knob} must be a number, got {value!r}")
+    return float(value)
 
 
 def degrade(guide: Guide, *, noise: float = 0.0, bias=0.0, slowdown=1.0, soft_lambda: float | None = None,

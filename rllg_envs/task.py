@@ -13,6 +13,7 @@ agents (the agents' defaults are plain data here; :mod:`rllg_envs.baselines` rea
 
 from __future__ import annotations
 
+import copy
 import importlib
 import re
 from dataclasses import dataclass, field, replace
@@ -167,13 +168,19 @@ class TaskSpec:
                 f"task {self.id} has no guide {name!r};{did_you_mean(name, self.guides)} "
                 f"available: {sorted(self.guides)}"
             )
-        guide = self.guides[name].build(self.id)
+        # A copy, tagged with this task (a variant's guide is its task's): an env refuses a
+        # guide tagged with another task.  A copy, since a factory may return a shared object.
+        guide = copy.copy(self.guides[name].build(self.id))
+        guide.task_id = self.variant_of or self.id
         if not quality:
             return guide
         unknown = sorted(map(str, set(quality) - set(QUALITY_KNOBS)))
         if unknown:
             hints = "".join(did_you_mean(k, QUALITY_KNOBS) for k in unknown)
             raise TypeError(f"task {self.id}: unknown guide-quality knobs {unknown};{hints} use {list(QUALITY_KNOBS)}")
+        if quality.get("soft_lambda") is not None and self.margin is None:
+            raise ValueError(f"task {self.id}: the soft_lambda knob needs the task's margin (the signed distance "
+                             "to its λ boundary), and its declaration has none")
         return degrade(guide, margin=self.margin, **quality)
 
     def variant(self, v: Variant) -> "TaskSpec":

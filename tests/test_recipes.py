@@ -170,3 +170,18 @@ def test_recipe_ships_only_into_a_clone(tmp_path, monkeypatch):
     installed.mkdir(parents=True)
     monkeypatch.setattr(recipes, "WEIGHTS_DIR", installed)
     assert not recipes.ships_from_source()
+
+
+def test_each_recipe_trains_the_guide_its_task_loads():
+    """The recipe writes the manifest's "use" and "serves" from the code's SHIPPED table,
+    which loading checks the manifest against: the three must name one task each."""
+    from rllg_envs.guides.trained import SHIPPED
+
+    assert sorted(recipes.RECIPES) == sorted(SHIPPED)
+    for name, recipe in recipes.RECIPES.items():
+        assert recipe.task == SHIPPED[name].serves == read_manifest_entry(name)["serves"]["id"]
+        assert read_manifest_entry(name)["use"]["confidence"] == SHIPPED[name].confidence.__name__
+
+
+def read_manifest_entry(name):
+    return json.loads(MANIFEST.read_text())[f"{name}.npz"]

@@ -162,9 +162,11 @@ def test_a_misspelt_env_keyword_names_the_accepted_ones(task, typo, hint):
     assert "_build" not in msg and "'render_mode'" in msg
 
 
-@pytest.mark.parametrize("obs", ["abc", [[0.0, 1.0], [2.0]]])
+@pytest.mark.parametrize("obs", ["abc", [[0.0, 1.0], [2.0]], ["0.5", "1", "0", "0"], [0.5 + 3j, 1, 0, 0],
+                                 np.zeros(4, dtype="datetime64[D]"), [None, 1.0, 0.0, 0.0]])
 def test_a_guide_names_itself_on_an_observation_that_is_not_numbers(obs):
-    with pytest.raises(TypeError, match=r"point_mass_guide\.action: expected an observation array of floats, got"):
+    """float32 would read "0.5" as 0.5, drop 3j and read dates as day counts: each is refused."""
+    with pytest.raises(TypeError, match=r"point_mass_guide\.action: expected an observation array of real numbers"):
         make_guide("RLLG/PointMass-v0").action(obs)
 
 
@@ -254,13 +256,121 @@ def test_a_user_guide_with_wrong_outputs_is_an_error_not_a_broadcast(action_fn, 
     assert action.tolist() == [[-1.0], [1.0]] and lam.tolist() == [1.0, 1.0]
 
 
-@pytest.mark.parametrize("knobs, message", [
-    ({"soft_lambda": float("inf")}, "soft_lambda is a ramp width and must be finite and > 0, got inf"),
-    ({"noise": 0.1, "seed": 1.7}, "seed must be an integer, got 1.7"),
+@pytest.mark.parametrize("knobs, error, message", [
+    ({"soft_lambda": float("inf")}, ValueError, "soft_lambda is a ramp width and must be finite and > 0, got inf"),
+    ({"noise": 0.1, "seed": 1.7}, ValueError, "seed must be an integer, got 1.7"),
+    ({"soft_lambda": True}, TypeError, "soft_lambda must be a number, got True"),  # not a width of 1
+    ({"soft_lambda": "0.1"}, TypeError, "soft_lambda must be a number, got '0.1'"),
+    ({"noise": None}, TypeError, "noise must be a number, got None"),
+    ({"bias": "0.1"}, TypeError, "bias must be a number or 1 numbers, got '0.1'"),
+    ({"bias": [0.1, 0.2, 0.3]}, ValueError, r"bias must be a number or one per action dimension, shape \(1,\); "
+                                            r"got shape \(3,\)"),
 ])
-def test_guide_quality_knobs_refuse_values_that_change_their_meaning(knobs, message):
-    with pytest.raises(ValueError, match=message):
+def test_guide_quality_knobs_refuse_values_that_change_their_meaning(knobs, error, message):
+    with pytest.raises(error, match=r"degrade\(safe_cartpole_guide\): " + message):
         make_guide("RLLG/SafeCartpole-v0", quality=knobs)
+
+
+def test_guide_noise_is_the_same_for_equal_observations():
+    """-0.0 == 0.0, so the noise field (a hash of the bits) must not tell them apart."""
+    guide = make_guide("RLLG/SafeCartpole-v0", quality={"noise": 0.5})
+    plus, minus = np.array([0.5, 1, 0, 0, 0], np.float32), np.array([0.5, 1, -0.0, 0, 0], np.float32)
+    assert guide.action(plus).tolist() == guide.action(minus).tolist()
+    assert guide.action(plus).tolist() != guide.action(plus + np.float32(1e-3)).tolist()
+
+
+def test_an_env_refuses_a_guide_made_for_another_task():
+    """Ball-in-Cup and Point-Circle share their dimensions (8, 2): only the task says which is which."""
+    with pytest.raises(ValueError, match=r"RLLG/PointCircle-v0: guide ball_in_cup_guide was made for "
+                                         r"RLLG/BallInCup-v0, not this task"):
+        gym.make("RLLG/PointCircle-v0", guide=make_guide("RLLG/BallInCup-v0")).reset(seed=0)
+    degraded = make_guide("RLLG/BallInCup-v0", quality={"noise": 0.1})
+    with pytest.raises(ValueError, match="was made for RLLG/BallInCup-v0"):
+        gym.make("RLLG/PointCircle-v0", guide=degraded).reset(seed=0)
+    # Its own task, the task's variants and a user's guide with the right dimensions are fine.
+    assert make_guide("RLLG/BallInCupStockStart-v0").task_id == "RLLG/BallInCup-v0"
+    for task, guide in [("RLLG/BallInCup-v0", make_guide("RLLG/BallInCupStockStart-v0")),
+                        ("RLLG/BallInCupStockStart-v0", degraded),
+                        ("RLLG/PointCircle-v0", FunctionGuide(_two_zero_actions, _always_trusted, 8, 2))]:
+        _, info = gym.make(task, guide=guide).reset(seed=0)
+        assert info["guide_action"].tolist() == guide.action(_).tolist()
+
+
+def _two_zero_actions(obs):
+    return np.zeros((len(obs), 2), np.float32)
+
+
+def _always_trusted(obs):
+    return np.ones(len(obs), np.float32)
+
+
+def _minus_five(obs):
+    return np.full(len(obs), -5.0, np.float32)
+
+
+def _column_actions(obs):
+    return np.zeros(len(obs), np.float32)  # (N,): a broadcast waiting to happen
+
+
+def test_a_composite_checks_each_part_under_its_name():
+    """The max over the parts would hide a part's λ of -5; a part's wrong shape names the part."""
+    cartpole = make_guide("RLLG/SafeCartpole-v0")
+    obs = np.array([0.5, 1, 0, 0, 0], np.float32)
+    bad_lambda = rllg_envs.CompositeGuide([cartpole, FunctionGuide(_column_actions, _minus_five, 5, 1, "minus_five")])
+    with pytest.raises(ValueError, match=r"minus_five\.confidence: λ must be in \[0, 1\]"):
+        bad_lambda.confidence(obs)
+    bad_shape = rllg_envs.CompositeGuide([cartpole, FunctionGuide(_column_actions, _always_trusted, 5, 1, "flat")])
+    with pytest.raises(ValueError, match=r"flat\.action: the guide's actions of a batch of 1 must have shape \(1, 1\)"):
+        bad_shape.action(obs)
+    assert rllg_envs.CompositeGuide([cartpole, cartpole]).task_id == "RLLG/SafeCartpole-v0"
+    assert rllg_envs.CompositeGuide([cartpole, bad_lambda.guides[1]]).task_id is None
+
+
+@pytest.fixture
+def shipped_weights(tmp_path):
+    from rllg_envs.guides.trained import WEIGHTS_DIR
+
+    copy = tmp_path / "weights"
+    copy.mkdir()
+    for f in WEIGHTS_DIR.iterdir():
+        copy.joinpath(f.name).write_bytes(f.read_bytes())
+    return copy
+
+
+@pytest.mark.parametrize("section, key, value, message", [
+    ("use", "confidence", "point_mass", "use.confidence is 'point_mass', this release's code expects 'ball_in_cup'"),
+    ("use", "confidence", "ball_in_cup_margin", "names confidence function 'ball_in_cup_margin', not one of the tasks' λ"),
+    ("use", "action_scale", [-1.0, 1.0], r"use.action_scale is \(-1.0, 1.0\), this release's code expects None"),
+    ("use", "action_scale", "12", "use.action_scale must be null or a list of numbers, got '12'"),
+    ("architecture", "activation", "tanh", "architecture.activation is 'tanh', this release's code expects 'relu'"),
+    ("serves", "id", "RLLG/PointCircle-v0", "serves.id is 'RLLG/PointCircle-v0', this release's code expects "
+                                            "'RLLG/BallInCup-v0'"),
+])
+def test_an_edited_manifest_entry_is_refused_though_the_weights_hash_matches(shipped_weights, section, key, value,
+                                                                             message):
+    """The sha256 covers the .npz only; the entry's λ, action scale, activation and task are the code's."""
+    import json
+
+    from rllg_envs.guides.trained import GuideWeightsError, load_guide
+
+    assert load_guide("ball_in_cup", shipped_weights).task_id == "RLLG/BallInCup-v0"
+    manifest = json.loads((shipped_weights / "manifest.json").read_text())
+    manifest["ball_in_cup.npz"][section][key] = value
+    (shipped_weights / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(GuideWeightsError, match=r"manifest's entry for .*ball_in_cup\.npz.*" + message):
+        load_guide("ball_in_cup", shipped_weights)
+
+
+def test_an_mlp_guide_checks_its_layers_when_built():
+    from rllg_envs.guides.trained import MLPPolicyGuide
+
+    unchained = [(np.zeros((8, 64)), np.zeros(64)), (np.zeros((32, 4)), np.zeros(4))]
+    with pytest.raises(ValueError, match=r"mine: layer 1 must be w \(64, out\) and b \(out,\) to chain, got w \(32, 4\)"):
+        MLPPolicyGuide(unchained, _always_trusted, name="mine")
+    with pytest.raises(ValueError, match="mine: layer 0 holds NaN or inf values"):
+        MLPPolicyGuide([(np.zeros((8, 4)), np.full(4, np.nan))], _always_trusted, name="mine")
+    with pytest.raises(ValueError, match=r"mine: action_scale must be in \(0, 1\] per dimension, got \[0.0, 1.0\]"):
+        MLPPolicyGuide([(np.zeros((8, 4)), np.zeros(4))], _always_trusted, action_scale=[0.0, 1.0], name="mine")
 
 
 @pytest.mark.parametrize("task", ALL_TASKS)

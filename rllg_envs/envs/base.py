@@ -71,6 +71,11 @@ class RLLGEnv(gym.Env):
                 f"{self.task_id}: guide must be a guide name, a Guide, a dict of guide-quality knobs or None, "
                 f"got {type(guide).__name__}"
             )
+        if self.guide.task_id not in (None, self.task_id):
+            raise ValueError(
+                f"{self.task_id}: guide {self.guide.name} was made for {self.guide.task_id}, not this task; "
+                f"pass guide='default', make_guide({self.task_id!r}), your own Guide, or None"
+            )
         if (self.guide.obs_dim, self.guide.action_dim) != (obs_dim, act_dim):
             raise ValueError(
                 f"{self.task_id}: guide {self.guide.name} expects obs_dim={self.guide.obs_dim}, "
