@@ -52,8 +52,10 @@ from rllg_envs.baselines.run_config import (
     AGENT_NAMES,
     AGENT_PARAMS,
     GUIDE_AGENTS,
+    PROTOCOL_OPTIONS,
     SCHEDULED_AGENTS,
     SWITCHING_AGENTS,
+    check_env_id,
     check_protocol_fields,
     protocol_default,
     schedule_conflict,
@@ -148,8 +150,7 @@ def resolve_tasks(tasks: list[str]) -> list[str]:
     for t in tasks:
         names = sorted(rllg_envs.TASKS) if t == "all" else [t]
         for name in names:
-            if name.startswith("RLLG/"):
-                rllg_envs.task_spec(name)
+            check_env_id(name)  # before any other lookup imports a "module:" prefix
             if name not in out:
                 out.append(name)
     return out
@@ -190,7 +191,18 @@ def expand(agents: list[str], tasks: list[str], seeds: list[int], grid: dict[str
             specs += [RunSpec(agent, task, seed, params, protocol) for seed in seeds]
     unused = sorted(set(grid) - used)
     if unused:
-        raise ValueError(f"--grid key(s) {unused} apply to none of the agents {agents} on {tasks}")
+        flags = [f"--{k.replace('_', '-')}s" if k == "seed" else f"--{k.replace('_', '-')}"
+                 for k in unused if k in PROTOCOL_OPTIONS or k == "seed"]
+        hint = f" ({', '.join(flags)}: a flag of the whole sweep, not a grid key)" if flags else ""
+        raise ValueError(f"--grid key(s) {unused} apply to none of the agents {agents} on {tasks}{hint}")
+    # Two runs with one id would train into one folder at once (--agent sac --agent sac,
+    # --grid phi=0.3,0.30).
+    seen: dict[str, RunSpec] = {}
+    for spec in specs:
+        if spec.run_id in seen:
+            raise ValueError(f"run {spec.run_id} is asked for twice (a repeated --agent, --task, --seeds "
+                             f"value or --grid value); give each once")
+        seen[spec.run_id] = spec
     return specs
 
 
@@ -489,19 +501,26 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def check_sweep_options(out, backend: str = "local", workers: int | None = None, retries: int = 2) -> None:
+    """The sweep's own options (``rllg bench --dry-run`` checks them too)."""
+    if backend not in ("local", "ray"):
+        raise ValueError(f"unknown backend {backend!r}: local or ray")
+    if retries < 0:
+        raise ValueError(f"retries must be >= 0, got {retries}")
+    if workers is not None and workers < 0:
+        raise ValueError(f"workers must be >= 0, got {workers}")
+    if Path(out).exists() and not Path(out).is_dir():
+        raise FileExistsError(f"--out {out} is a file, not a sweep's directory")
+
+
 def run_sweep(specs: list[RunSpec], out: str, backend: str = "local", workers: int | None = None,
               address: str | None = None, retries: int = 2, ray_init: dict | None = None, log=print) -> list[dict]:
     """Run every spec (skipping complete ones), retrying failures; returns one final result per run.
 
     Also writes ``OUT/sweep.json``: this invocation's runs, their status, attempts and errors.
     """
-    if backend not in ("local", "ray"):
-        raise ValueError(f"unknown backend {backend!r}: local or ray")
-    if retries < 0:
-        raise ValueError(f"retries must be >= 0, got {retries}")
+    check_sweep_options(out, backend, workers, retries)
     workers = default_workers() if workers is None else workers
-    if workers < 0:
-        raise ValueError(f"workers must be >= 0, got {workers}")
     Path(out).mkdir(parents=True, exist_ok=True)
     final: dict[str, dict] = {}
     attempts = {s.run_id: 0 for s in specs}

@@ -47,23 +47,28 @@ def _need_torch(command: str) -> None:
 
 def _train(args) -> int:
     _need_torch("train")
-    from rllg_envs.baselines.trainer import TrainConfig, train
+    from rllg_envs.baselines.trainer import TrainConfig, Trainer
 
     config = TrainConfig(**run_config.from_args(args, run_config.flag_names()))
     if args.out is None:
         config.out = f"runs/{config.env.rpartition(':')[2].replace('/', '_')}/{config.agent}/seed{config.seed}"
     out = config.out
     config.validate()  # a misspelt id or a bad value: the error, before the banner
+    # Built before the banner too: it refuses a --resume with nothing to resume, an --out
+    # that holds a run, and a guided agent on an env without a guide.
+    trainer = Trainer(config, resume=args.resume)
     print(f"{args.agent} on {args.env}, seed {config.seed}: one row per epoch in {out}/metrics.csv "
           "(progress: ret = mean evaluation return, viol = training safety violations so far, "
           "sps = training steps per second; every column: docs/agents.md)", flush=True)
     try:
-        rows = train(config, resume=args.resume)
+        rows = trainer.run()
     except KeyboardInterrupt:
         done = _epochs_done(out)
         again = _resume_command(args.argv, out)
         print(f"\ninterrupted: {done} complete epoch(s) are saved in {out}; continue with: {again}", file=sys.stderr)
         return 130
+    finally:
+        trainer.close()
     if rows:
         last = rows[-1]
         print(f"{args.agent} on {args.env}, seed {config.seed}: epoch {last['epoch']} eval return "
@@ -129,15 +134,16 @@ def _bench(args) -> int:
 
         if args.grid:
             raise ValueError("--preset paper runs the authors' grids; --grid does not combine with it")
-        specs = presets.paper_specs(protocol, parse_seeds(args.seeds), args.agent or presets.PAPER_AGENTS,
+        specs = presets.paper_specs(protocol, args.seeds, args.agent or presets.PAPER_AGENTS,
                                     bench.resolve_tasks(args.task) if args.task else presets.PAPER_TASKS)
     else:
         if not args.agent or not args.task:
             raise ValueError("give --agent and --task (repeatable), or --preset paper")
         tasks = bench.resolve_tasks(args.task)
-        specs = bench.expand(args.agent, tasks, parse_seeds(args.seeds), bench.parse_grid(args.grid), protocol)
+        specs = bench.expand(args.agent, tasks, args.seeds, bench.parse_grid(args.grid), protocol)
     bench.check_guides(specs)
     bench.validate(specs)  # every run's settings, before any folder is made
+    bench.check_sweep_options(args.out, args.backend, args.workers, args.retries)
     if args.dry_run:
         epochs_left = _dry_run_listing(specs, args.out)
         if args.preset:
@@ -160,10 +166,18 @@ def _report(args) -> int:
     from rllg_envs.baselines import report
 
     result = report.write_report(args.dir, out=args.out, smoothing=args.smoothing, bootstrap_reps=args.bootstrap_reps,
-                                 plots=not args.no_plots, seeds=parse_seeds(args.seeds) if args.seeds else None,
-                                 select_seeds=parse_seeds(args.select_seeds) if args.select_seeds else None)
+                                 plots=not args.no_plots, seeds=args.seeds,
+                                 select_seeds=args.select_seeds)
     print(result.summary())
     return 0
+
+
+def _seed_list(text: str) -> list[int]:
+    """``--seeds 0-4``: a mistake is argparse's, which names the flag."""
+    try:
+        return parse_seeds(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -197,9 +211,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--preset", choices=("paper",),
                    help="paper: the paper's full protocol, 6 tasks x SAC, SAG, PIG, PAG x 5 seeds x the paper's "
                         "epochs x the authors' grids (seed-major); --dry-run prints its cost in core-hours")
-    p.add_argument("--seeds", default="0-4", help="e.g. 0-4 (inclusive) or 0,1,2 (default 0-4: the paper's 5)")
+    p.add_argument("--seeds", default="0-4", type=_seed_list, help="e.g. 0-4 (inclusive) or 0,1,2 (default 0-4: the paper's 5)")
     p.add_argument("--grid", action="append", metavar="KEY=V1,V2",
-                   help="repeatable hyper-parameter axis, e.g. phi=0.3,0.5 or delta=0.8,0.9 or hidden=64-64,256-256")
+                   help="repeatable hyper-parameter axis, e.g. phi=0.3,0.5 or delta=0.8,0.9 or hidden=64-64,256-256; "
+                        f"the reference agents' keys: {', '.join(AGENT_PARAMS)} (a third-party agent's: its "
+                        "constructor's keywords)")
     run_config.add_flags(p, names=PROTOCOL_OPTIONS)  # the protocol's fields of TrainConfig, shared by every agent
     p.add_argument("--out", default="runs/bench", help="sweep directory (default runs/bench)")
     p.add_argument("--backend", choices=("local", "ray"), default="local")
@@ -218,8 +234,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--smoothing", type=float, default=0.9, help="exponential smoothing weight of the plots (default 0.9)")
     p.add_argument("--bootstrap-reps", type=int, default=2000, help="rliable stratified bootstrap repetitions")
     p.add_argument("--no-plots", action="store_true")
-    p.add_argument("--seeds", help="only the runs of these seeds, e.g. 0-1 or 3,4 (default: every complete run)")
-    p.add_argument("--select-seeds", help="choose each agent's configuration on these seeds only, e.g. 0-2; the "
+    p.add_argument("--seeds", type=_seed_list, help="only the runs of these seeds, e.g. 0-1 or 3,4 (default: every complete run)")
+    p.add_argument("--select-seeds", type=_seed_list, help="choose each agent's configuration on these seeds only, e.g. 0-2; the "
                    "others are held out and the report gives the held-out shift (default: the seeds the "
                    "configurations share)")
     p.set_defaults(func=_report)

@@ -40,6 +40,8 @@ def parse_seeds(text: str) -> list[int]:
             seeds += list(range(int(lo), int(hi) + 1)) if sep else [int(part)]
         except ValueError:
             raise ValueError(f"seeds look like 0-4 or 0,1,2; got {text!r}") from None
+        if sep and int(hi) < int(lo):
+            raise ValueError(f"seeds: the range {part!r} runs backwards (write {hi}-{lo}); got {text!r}")
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct and at least one, got {text!r}")
     return seeds

@@ -859,6 +859,11 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     said so), e.g. the seeds every agent has so far, or held-out seeds.  ``select_seeds``
     (e.g. ``[0, 1, 2]``): choose each agent's configuration on these seeds only; the tables
     then report the choice on all seeds, and ``heldout.md`` how it fares on the others."""
+    # Checked first: a bad value found halfway would leave new tables beside an old report.md.
+    if not (isinstance(smoothing, (int, float)) and 0 <= smoothing < 1):
+        raise ValueError(f"smoothing (--smoothing) is an exponential-smoothing weight in [0, 1), got {smoothing}")
+    if isinstance(bootstrap_reps, bool) or not isinstance(bootstrap_reps, int) or bootstrap_reps < 1:
+        raise ValueError(f"bootstrap_reps (--bootstrap-reps) must be a positive integer, got {bootstrap_reps!r}")
     roots = [Path(r) for r in (root if isinstance(root, (list, tuple)) else [root])]
     notes: list[str] = []
     runs, incomplete = load_dirs(roots, notes)
@@ -866,6 +871,9 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     out = Path(out) if out else roots[0] / "report"
     if seeds is not None:
         kept = [r for r in runs if r.seed in set(seeds)]
+        if runs and not kept:
+            raise ValueError(f"no complete run of seeds {sorted(set(seeds))} below {root}; its {len(runs)} complete "
+                             f"run(s) have seeds {sorted({r.seed for r in runs})}")
         if len(kept) < len(runs):
             notes.append(f"only seeds {', '.join(map(str, sorted(set(seeds))))}: {len(runs) - len(kept)} complete "
                          "run(s) of other seeds left out")

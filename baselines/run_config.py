@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import numbers
 from dataclasses import MISSING, asdict, dataclass, field, fields
 
 import gymnasium as gym
@@ -20,7 +21,8 @@ import gymnasium as gym
 import rllg_envs
 from rllg_envs.baselines.config import beta_schedule, has_delta_schedule, task_defaults
 from rllg_envs.baselines.schedules import Schedule
-from rllg_envs.registration import bare_id, lookup
+from rllg_envs._errors import did_you_mean
+from rllg_envs.registration import VARIANTS, UnknownTaskError, bare_id, lookup
 
 #: The reference agents (``rllg_envs.baselines.agents.AGENTS`` holds their classes).
 AGENT_NAMES = ("sac", "sag", "naive-sag", "pig", "pag", "rg", "jsrl", "residual")
@@ -94,10 +96,13 @@ class TrainConfig:
 
     agent: str = option(role="run", choices=AGENT_NAMES)
     env: str = option(help="task id, e.g. RLLG/SafeCartpole-v0", role="run")
-    seed: int = option(0, role="run", type=int)
+    seed: int = option(0, "the run's seed: networks, replay sampling, exploration and episodes (default 0)",
+                       role="run", type=int)
     epochs: int | None = option(None, "default: the task's (paper: 1000 or 2000)", role="protocol", type=int)
-    steps_per_epoch: int = option(1000, role="protocol", type=int)
-    eval_episodes: int = option(5, role="protocol", type=int)
+    steps_per_epoch: int = option(1000, "env steps collected per epoch (default 1000, the paper's)", role="protocol",
+                                  type=int)
+    eval_episodes: int = option(5, "deterministic evaluation episodes after each epoch (default 5)", role="protocol",
+                                type=int)
     start_steps: int = option(
         1000, "uniform random π_θ actions for this many first steps (default 1000: epoch 0's collection, the "
               "authors' n_initial_env_steps)", role="protocol", type=int)
@@ -112,7 +117,8 @@ class TrainConfig:
         role="agent", type=float)
     hidden: tuple[int, ...] | None = option(None, "hidden sizes, e.g. 64-64 (default: the task's)", role="agent",
                                             type=parse_hidden)
-    replay_size: int | None = option(None, role="agent", type=int)
+    replay_size: int | None = option(None, "replay buffer capacity in transitions (default: the task's, "
+                                           "100,000 or 1,000,000)", role="agent", type=int)
     phi: float | None = option(None, "PAG: bound Φ of the perturbation", role="agent", type=float)
     beta: float | None = option(None, "PIG/RG: β₀; PAG: scale of β_PAG", role="agent", type=float)
     delta: float | None = option(None, "decay/growth factor δ of the β schedule (κ = epoch // period)",
@@ -140,6 +146,7 @@ class TrainConfig:
     def validate(self) -> None:
         if self.agent not in AGENT_NAMES:
             raise ValueError(f"unknown agent {self.agent!r}; choose from {sorted(AGENT_NAMES)}")
+        check_value_types(self)
         check_env_id(self.env)
         scheduled = {"pig", "pag", "rg"}
         if self.beta is not None and self.agent not in scheduled:
@@ -217,12 +224,37 @@ def schedule_conflict(stored_config: dict, schedule: Schedule | None) -> str | N
             "epoch 0); resume it with its own --epochs, or train the other budget into another --out")
 
 
+def check_value_types(config) -> None:
+    """Each int or float field holds one (a grid's ``batch_size=64.5`` or ``replay_size=1e6``
+    parses as a float, which would reach the agent as a float size)."""
+    for f in fields(config):
+        want, value = f.metadata.get("type"), getattr(config, f.name)
+        if value is None or want not in (int, float):
+            continue
+        ok = isinstance(value, numbers.Integral if want is int else numbers.Real)
+        if isinstance(value, bool) or not ok:
+            raise ValueError(f"{f.name} must be {'an integer' if want is int else 'a number'}, got {value!r}")
+
+
 def check_env_id(env_id: str) -> None:
-    """Refuse an unknown env id before anything is built: an RLLG id with "did you mean",
-    any other through Gymnasium's own message.  A "module:" prefix is imported first."""
-    if lookup(env_id) is None:
+    """Refuse an unknown env id before anything is built, as an ``UnknownTaskError``: an
+    RLLG id with "did you mean", any other with Gymnasium's own message (and the RLLG task
+    it is close to: ``PointMass-v0``).  A "module:" prefix is imported first."""
+    try:
+        if lookup(env_id) is not None:
+            return
         bare = bare_id(env_id)
-        rllg_envs.task_spec(bare) if bare.startswith("RLLG/") else gym.spec(bare)
+    except ImportError as err:
+        raise UnknownTaskError(f"env id {env_id!r}: its module cannot be imported ({err})") from None
+    if bare.startswith("RLLG/"):
+        rllg_envs.task_spec(bare)
+        return
+    try:
+        gym.spec(bare)
+    except gym.error.Error as err:
+        hint = did_you_mean(bare, [*rllg_envs.TASKS, *VARIANTS])
+        raise UnknownTaskError(f"unknown env id {env_id!r} ({type(err).__name__}: {err});{hint}"
+                               f" RLLG tasks: {sorted(rllg_envs.TASKS)}") from None
 
 
 #: The agents' hyper-parameters among TrainConfig's fields (the bench grid's keys for the

@@ -137,7 +137,8 @@ class Trainer(EpochLoop):
                                  f"{self.config.env} has (obs, act) = {shape}")
         elif AGENTS[self.config.agent].uses_guide:
             raise ValueError(f"agent {self.config.agent} needs a guide; {self.config.env} has none "
-                             "(not an RLLG task, or guide=None): pass Trainer(..., guide=...)")
+                             "(not an RLLG task, or guide=None): train it on an RLLG task, or give one in Python "
+                             "(Trainer(config, guide=...))")
         return guide
 
     def _guide_of(self, obs: np.ndarray, info: dict | None = None):

@@ -185,6 +185,16 @@ def test_bench_validates_every_argument_before_creating_anything(tmp_path, capsy
         (["--steps-per-epoch", "0"], "--steps-per-epoch must be positive"),
         (["--grid", "fuse=0"], "fuse must be >= 1"),
         (["--grid", "schedule_period=0"], "schedule_period must be"),
+        # A float where the agent takes an integer: 64.5 rows, or a 1e6-transition buffer as a float.
+        (["--grid", "batch_size=64.5"], "pag__batch_size=64.5/seed0: batch_size must be an integer, got 64.5"),
+        (["--grid", "replay_size=1e6"], "replay_size must be an integer, got 1000000.0"),
+        (["--grid", "phi=abc"], "phi must be a number, got 'abc'"),
+        # The same run twice would train into one folder from two workers.
+        (["--grid", "phi=0.3,0.30"], "run RLLG_SafeCartpole-v0/pag__phi=0.3/seed0 is asked for twice"),
+        (["--agent", "pag"], "run RLLG_SafeCartpole-v0/pag/seed0 is asked for twice"),
+        (["--grid", "epochs=3"], "(--epochs: a flag of the whole sweep, not a grid key)"),
+        (["--seeds", "3-1"], "argument --seeds: seeds: the range '3-1' runs backwards (write 1-3)"),
+        (["--workers", "-1", "--dry-run"], "workers must be >= 0, got -1"),
     ]:
         with pytest.raises(SystemExit) as stop:
             cli_main(["bench", "--agent", "pag", "--env", "RLLG/SafeCartpole-v0", "--seeds", "0", "--out", str(out),
@@ -295,10 +305,57 @@ def test_a_dry_run_plans_and_prices_without_torch(tmp_path):
               "sys.exit(main(sys.argv[1:]))\n")
     out = str(tmp_path / "sweep")
     dry = subprocess.run([sys.executable, "-c", script, "bench", "--preset", "paper", "--epochs", "2", "--seeds", "0",
-                          "--out", out, "--dry-run"], capture_output=True, text=True)
+                          "--out", out, "--dry-run"], capture_output=True, text=True, cwd=tmp_path)
     assert dry.returncode == 0, dry.stderr
     assert "estimated cost:" in dry.stdout and "core-hours" in dry.stdout
     real = subprocess.run([sys.executable, "-c", script, "bench", "--agent", "sag", "--task", "RLLG/PointMass-v0",
-                           "--epochs", "1", "--seeds", "0", "--out", out], capture_output=True, text=True)
+                           "--epochs", "1", "--seeds", "0", "--out", out], capture_output=True, text=True,
+                          cwd=tmp_path)
     assert real.returncode != 0 and "needs the agents extra (torch)" in real.stderr
     assert not (tmp_path / "sweep").exists()
+
+
+@pytest.mark.parametrize("command", ["train", "bench"])
+@pytest.mark.parametrize("env_id, message", [
+    ("PointMass-v0", "unknown env id 'PointMass-v0' (NameNotFound: Environment `PointMass` doesn't exist.); "
+                     "did you mean 'RLLG/PointMass-v0'?"),
+    ("rllg/pointmass-v0", "did you mean 'RLLG/PointMass-v0'?"),
+    ("nomod:Foo-v0", "env id 'nomod:Foo-v0': its module cannot be imported (No module named 'nomod')"),
+    ("RLLG/Nope-v0", "unknown RLLG task 'RLLG/Nope-v0'; known tasks:"),  # no suggestion from "RLLG/" and "-v0" alone
+])
+def test_an_unknown_env_id_is_one_line_with_the_close_rllg_task(tmp_path, capsys, command, env_id, message):
+    argv = (["train", "--agent", "sac", "--env", env_id, *TINY] if command == "train" else
+            ["bench", "--agent", "sac", "--task", env_id, "--seeds", "0", "--dry-run"])
+    with pytest.raises(SystemExit) as stop:
+        cli_main([*argv, "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and message in err and "Traceback" not in err, err
+    assert "did you mean" not in err or "PointMass" in env_id or "pointmass" in env_id
+    assert not (tmp_path / "out").exists()
+
+
+def test_train_refuses_before_its_banner(tmp_path, capsys):
+    """The banner says where the metrics go; a run that cannot start must not print it."""
+    for argv, message in [
+        (["--agent", "sag", "--env", "Pendulum-v1"], "agent sag needs a guide; Pendulum-v1 has none"),
+        (["--agent", "sac", "--env", "RLLG/PointMass-v0", "--resume"], "nothing to resume"),
+    ]:
+        with pytest.raises(SystemExit) as stop:
+            cli_main(["train", *argv, *TINY, "--out", str(tmp_path / "run")])
+        out, err = capsys.readouterr()
+        assert stop.value.code == 2 and message in err and out == "", (out, err)
+        assert not (tmp_path / "run").exists()
+
+
+def test_report_checks_its_options_before_writing_anything(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    train(_config(runs / "sac"))
+    for argv, message in [
+        (["--bootstrap-reps", "0"], "bootstrap_reps (--bootstrap-reps) must be a positive integer, got 0"),
+        (["--smoothing", "1.0"], "smoothing (--smoothing) is an exponential-smoothing weight in [0, 1), got 1.0"),
+        (["--seeds", "7"], "no complete run of seeds [7] below"),
+    ]:
+        with pytest.raises(SystemExit) as stop:
+            cli_main(["report", str(runs), "--out", str(tmp_path / "report"), "--no-plots", *argv])
+        assert stop.value.code == 2 and message in capsys.readouterr().err, argv
+        assert not (tmp_path / "report").exists()

@@ -104,6 +104,6 @@ def test_a_fresh_process_finds_it_by_module_prefix(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(OWN), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.run([sys.executable, "-m", "rllg_envs.baselines.cli", "train", "--agent", "sag", "--env",
                            "dodge:Toy/Dodge-v0", "--quiet", "--out", str(tmp_path / "run"), *TINY[:2], *TINY[2:]],
-                          capture_output=True, text=True, env=env, timeout=300)
+                          capture_output=True, text=True, env=env, timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert len((tmp_path / "run" / "metrics.csv").read_text().splitlines()) == 3

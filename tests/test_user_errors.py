@@ -5,6 +5,7 @@ import os
 import pickle
 import subprocess
 import sys
+import tempfile
 import textwrap
 
 import gymnasium as gym
@@ -23,8 +24,10 @@ BULLET_TASKS = ("RLLG/PointCircle-v0", "RLLG/PointReach-v0")
 def _run(code: str) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     env.setdefault("MUJOCO_GL", "egl")
+    # Run outside the clone: `python -c` puts the current directory first on sys.path, which
+    # from the clone's root would test the source tree, not the installed package.
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
-                          timeout=120, env=env)
+                          timeout=120, env=env, cwd=tempfile.gettempdir())
 
 
 def test_pybullet_envs_print_nothing_and_exit_cleanly_unclosed():
@@ -425,7 +428,7 @@ def test_an_optimizer_after_a_dm_control_env_does_not_crash():
         pytest.skip("triton is not installed (torch's CPU build): the crash cannot happen here")
     env = {**os.environ, "MUJOCO_GL": "egl"}
     result = subprocess.run([sys.executable, "-c", TRITON_AFTER_MESA], capture_output=True, text=True, env=env,
-                            timeout=300)
+                            timeout=300, cwd=tempfile.gettempdir())
     assert result.returncode == 0 and result.stdout.strip().endswith("ok"), (result.returncode, result.stderr[-2000:])
 
 
@@ -441,3 +444,24 @@ def test_rollouts_refuse_zero_episodes():
 
     with pytest.raises(ValueError, match="episodes must be >= 1, got 0"):
         run_policy("RLLG/SafeCartpole-v0", "random", 0, 0)
+
+
+TASK_IDS = ("RLLG/BallInCup-v0", "RLLG/PointCircle-v0", "RLLG/PointFall-v0", "RLLG/PointMass-v0",
+            "RLLG/PointReach-v0", "RLLG/SafeCartpole-v0", "Toy/Dodge-v0")
+
+
+@pytest.mark.parametrize("name, candidates, expected", [
+    ("PointMass-v0", TASK_IDS, "RLLG/PointMass-v0"), ("rllg/pointmass-v0", TASK_IDS, "RLLG/PointMass-v0"),
+    ("RLLG/SafeCartPole-v1", TASK_IDS, "RLLG/SafeCartpole-v0"), ("RLLG/PointCirlce-v0", TASK_IDS, "RLLG/PointCircle-v0"),
+    ("Toy/Dodg-v0", TASK_IDS, "Toy/Dodge-v0"),
+    # "RLLG/" and "-v0" are not a likeness: nothing is close to these.
+    ("RLLG/Nope-v0", TASK_IDS, None), ("RLLG/Foo-v0", TASK_IDS, None),
+    ("--seed", ("--epochs", "--seeds", "--schedule-period"), "--seeds"),
+    ("--schedule-peroid", ("--epochs", "--seeds", "--schedule-period"), "--schedule-period"),
+    ("--phi", ("--epochs", "--seeds", "--schedule-period"), None),
+    ("gudie", ("guide", "render_mode"), "guide"), ("ball_in_cpu", ("ball_in_cup", "point_mass"), "ball_in_cup"),
+])
+def test_did_you_mean_looks_past_the_text_all_names_share(name, candidates, expected):
+    from rllg_envs._errors import closest
+
+    assert closest(name, candidates) == expected
