@@ -4,9 +4,8 @@ import math
 
 import numpy as np
 import pytest
-import torch
 
-pytest.importorskip("torch")
+torch = pytest.importorskip("torch")  # before anything that imports it: without torch, skip
 
 from rllg_envs.baselines import networks as nets  # noqa: E402
 from rllg_envs.baselines.agents import AGENTS, _Scheduled, make_agent  # noqa: E402
@@ -348,27 +347,49 @@ def test_jsrl_curriculum_steps_down_when_the_return_reaches_the_best():
 
 
 def test_jsrl_random_switch_draws_one_hand_over_step_per_episode():
-    agent = _lit_agent("jsrl", jsrl_random=True, jsrl_stages=2)  # h = 100
+    """Each training episode hands over once, at a step drawn uniformly from [0, h] of the
+    current stage (not of the horizon H); evaluation hands over at h exactly."""
+    agent = _lit_agent("jsrl", jsrl_random=True, jsrl_stages=2)  # H = 100
     obs, guide_action, lam = np.zeros((1, OBS), np.float32), np.ones((1, ACT), np.float32), np.zeros(1, np.float32)
-    switches = set()
-    for _ in range(20):  # 20 episodes of 100 steps
-        guided = [bool(agent.act_batch(obs, guide_action, lam, False, np.array([t]))[1][0]) for t in range(100)]
-        k = guided.index(False) if False in guided else 100
-        assert all(guided[:k]) and not any(guided[k:])  # one hand-over per episode
-        switches.add(k)
-    assert len(switches) > 5 and max(switches) <= 100
-    # Evaluation hands over at h exactly.
-    assert agent.act_batch(obs, guide_action, lam, True, np.array([99]))[1][0] and not agent.act_batch(obs, guide_action, lam, True, np.array([100]))[1][0]
+
+    def episode_switches(n):  # n episodes of 100 steps: the step each hands over at (100: never)
+        switches = []
+        for _ in range(n):
+            guided = [bool(agent.act_batch(obs, guide_action, lam, False, np.array([t]))[1][0]) for t in range(100)]
+            k = guided.index(False) if False in guided else 100
+            assert all(guided[:k]) and not any(guided[k:])  # one hand-over per episode
+            switches.append(k)
+        return switches
+
+    for stage, h in ((0, 100), (1, 50)):
+        agent.stage = stage
+        assert agent.h == h
+        switches = episode_switches(30)
+        assert min(switches) >= 0 and max(switches) <= h, (h, switches)  # drawn from [0, h], not [0, H]
+        assert len(set(switches)) > 10, switches  # a fresh draw per episode
+        assert min(switches) < h / 4 and max(switches) > 3 * h / 4, (h, switches)  # spread over all of [0, h]
+        # Evaluation hands over at h exactly.
+        assert agent.act_batch(obs, guide_action, lam, True, np.array([h - 1]))[1][0]
+        assert not agent.act_batch(obs, guide_action, lam, True, np.array([h]))[1][0]
 
 
 def test_residual_executes_the_clipped_sum_and_starts_near_the_guide():
     agent = _lit_agent("residual", residual_scale=0.5)
     obs = np.random.default_rng(0).normal(size=(64, OBS)).astype(np.float32)
     guide_action = np.tile(np.array([[1.0, -0.2]], np.float32), (64, 1))
+    state = agent.generator.get_state()
+    residual = agent._policy_actions(obs, deterministic=False)  # the residual r act_batch draws next
+    agent.generator.set_state(state)
     actions, guided = agent.act_batch(obs, guide_action, np.ones(64, np.float32), deterministic=False)
     assert not guided.any()  # never the pure guide
+    # The env gets clip(a_g + s·r, −1, 1): with a_g = +1 in the first dimension, every r > 0 is
+    # clipped to the bound, every r < 0 pulls the action inside it.
+    np.testing.assert_allclose(actions, np.clip(guide_action + 0.5 * residual, -1.0, 1.0), atol=1e-6)
     assert np.abs(actions).max() <= 1.0
-    assert np.all(actions[:, 0] <= 1.0) and np.abs(actions - guide_action).max() < 0.2  # r starts near 0
+    at_bound = actions[:, 0] == 1.0
+    assert 0 < at_bound.sum() < 64 and np.array_equal(at_bound, residual[:, 0] >= 0)
+    # π_θ starts near zero output (|r| ≲ 0.1): the executed action is close to the guide's.
+    assert np.abs(residual).max() < 0.4 and np.abs(actions - guide_action).max() < 0.2
     # Clipping: a residual of +1 on a guide at +1 stays at the bound.
     np.testing.assert_allclose(agent.executed_action(torch.ones(2, ACT), torch.tensor([[1.0, -0.2]] * 2)),
                                torch.tensor([[1.0, 0.3]] * 2))

@@ -12,13 +12,33 @@ import rllg_envs
 from conftest import ALL_TASKS
 
 
+#: Episode lengths from the environment specifications (docs: the tasks' pages): the three
+#: dm_control tasks and the Point-Fall maze run 1000 steps, the two Bullet tasks 250.
+TIME_LIMITS = {
+    "RLLG/BallInCup-v0": 1000,
+    "RLLG/PointMass-v0": 1000,
+    "RLLG/PointFall-v0": 1000,
+    "RLLG/SafeCartpole-v0": 1000,
+    "RLLG/PointCircle-v0": 250,
+    "RLLG/PointReach-v0": 250,
+}
+
+
 def test_every_task_is_registered_with_a_time_limit():
+    assert set(ALL_TASKS) == set(TIME_LIMITS)
     for task in ALL_TASKS:
         spec = gym.spec(task)
         assert spec.namespace == "RLLG"
         assert isinstance(spec.entry_point, str)
-        assert spec.max_episode_steps == rllg_envs.task_spec(task).max_episode_steps
-    assert {"RLLG/BallInCup-v0", "RLLG/PointMass-v0", "RLLG/SafeCartpole-v0"} <= set(ALL_TASKS)
+        assert spec.max_episode_steps == rllg_envs.task_spec(task).max_episode_steps == TIME_LIMITS[task], task
+        env, limits = gym.make(task), []  # gym.make wraps the env in that TimeLimit
+        wrapper = env
+        while isinstance(wrapper, gym.Wrapper):
+            if isinstance(wrapper, gym.wrappers.TimeLimit):
+                limits.append(wrapper._max_episode_steps)
+            wrapper = wrapper.env
+        assert limits == [TIME_LIMITS[task]], task
+        env.close()
 
 
 def test_module_prefixed_id_and_register_envs():

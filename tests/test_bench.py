@@ -387,8 +387,11 @@ def test_a_refused_extension_of_a_budget_scaled_run_leaves_it_complete(tmp_path)
 
 
 def test_effective_config_sees_a_default_spelt_out():
-    """The committed runs: the grid's β₀ = 1, δ = 0.8 point is Ball-in-Cup's default PIG."""
-    root = Path(TESTS).parent / "results"
+    """The committed runs: the grid's β₀ = 1, δ = 0.8 point is Ball-in-Cup's default PIG.
+
+    Their config.json files are copied (unchanged, same relative paths) to
+    tests/data/committed_configs/: the sdist prunes results/, and the test runs from it too."""
+    root = Path(TESTS) / "data" / "committed_configs"
 
     def identity(run):
         return report.effective_config(json.loads((root / run / "config.json").read_text()))
@@ -656,13 +659,38 @@ def test_ray_sweep_reports_and_retries_failures(tmp_path):
         assert len(_rows(tmp_path / r["run_id"])) == 2
 
 
-def test_local_pool_recycles_workers_without_hanging(tmp_path, monkeypatch):
+_RECYCLING_SWEEP = """
+import json, sys
+import bench_agents  # registers BenchToy/CostEvery5-v0
+from rllg_envs.baselines import bench
+
+bench.RUNS_PER_WORKER = 1
+specs = bench.expand(["bench_agents:ConstantAgent"], ["BenchToy/CostEvery5-v0"], [0, 1, 2, 3, 4],
+                     protocol=bench.Protocol(1, 40, 1, 0, False))
+results = bench.run_sweep(specs, sys.argv[1], workers=2, log=lambda *_: None)
+print(json.dumps(sorted(r["status"] for r in results)))
+"""
+
+
+def test_local_pool_recycles_workers_without_hanging(tmp_path):
     # Workers retire after RUNS_PER_WORKER runs; ProcessPoolExecutor's max_tasks_per_child
     # deadlocked there (a 42-run sweep on 2 workers hung after 32).  Here: 1 run per worker,
-    # 2 workers, 5 runs: three pools in turn.
-    monkeypatch.setattr(bench, "RUNS_PER_WORKER", 1)
-    specs = bench.expand(["bench_agents:ConstantAgent"], ["BenchToy/CostEvery5-v0"], [0, 1, 2, 3, 4],
-                         protocol=bench.Protocol(1, 40, 1, 0, False))
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([TESTS, os.environ.get("PYTHONPATH", "")]))
-    results = bench.run_sweep(specs, str(tmp_path), workers=2, log=lambda *_: None)
-    assert sorted(r["status"] for r in results) == ["complete"] * 5
+    # 2 workers, 5 runs: three pools in turn.  The sweep runs in its own process (and process
+    # group, with its pool's workers): a deadlock fails the test after a timeout, not hangs it.
+    import signal
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([TESTS, os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, "-c", _RECYCLING_SWEEP, str(tmp_path / "sweep")], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            cwd=tmp_path)  # outside the clone: the installed package, as CI installs it
+    try:
+        out, err = proc.communicate(timeout=180)  # ~20 s on 2 busy cores
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its pool's workers
+        proc.communicate()
+        pytest.fail("the local sweep with recycled workers hung (killed after 180 s)")
+    assert proc.returncode == 0, err
+    assert json.loads(out.strip().splitlines()[-1]) == ["complete"] * 5
+    assert len(list((tmp_path / "sweep").rglob("summary.json"))) == 5

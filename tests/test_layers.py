@@ -35,19 +35,30 @@ def _modules():
 MODULES = dict(_modules())
 
 
-def _imports(path: Path):
-    """(imported module, imported names) of every import statement in the file."""
+def _absolute(module: str, path: Path, level: int, target: str | None) -> str:
+    """The absolute name of ``from <level dots><target> import ...`` in ``module`` (at ``path``)."""
+    package = module.split(".") if path.name == "__init__.py" else module.split(".")[:-1]
+    if level > len(package):
+        raise ValueError(f"{_where(path)}: a relative import beyond the top-level package")
+    base = package[:len(package) - (level - 1)]
+    return ".".join(base + ([target] if target else []))
+
+
+def _imports(module: str, path: Path):
+    """(imported module, imported names) of every import statement in ``module``'s file;
+    relative imports (``from ..baselines import x``) resolved to absolute names."""
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield alias.name, ()
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+        elif isinstance(node, ast.ImportFrom):
+            source = _absolute(module, path, node.level, node.module) if node.level else node.module
             names = tuple(a.name for a in node.names)
             # "from rllg_envs import confidence" imports the module rllg_envs.confidence.
-            subs = [f"{node.module}.{n}" for n in names if f"{node.module}.{n}" in MODULES]
+            subs = [f"{source}.{n}" for n in names if f"{source}.{n}" in MODULES]
             yield from ((s, ()) for s in subs)
             if len(subs) < len(names):
-                yield node.module, tuple(n for n in names if f"{node.module}.{n}" not in MODULES)
+                yield source, tuple(n for n in names if f"{source}.{n}" not in MODULES)
 
 
 def _where(path: Path) -> str:
@@ -58,15 +69,15 @@ def _violations(module_prefix: str, forbidden) -> list[str]:
     out = []
     for name, path in MODULES.items():
         if name == module_prefix or name.startswith(module_prefix + "."):
-            for imported, _ in _imports(path):
+            for imported, _ in _imports(name, path):
                 if any(imported == f or imported.startswith(f + ".") for f in forbidden):
                     out.append(f"{_where(path)} imports {imported}")
     return out
 
 
 def _private_imports() -> list[str]:
-    return [f"{_where(p)}: from {imported} import {n}" for _, p in MODULES.items()
-            for imported, names in _imports(p) if imported.startswith("rllg_envs") for n in names
+    return [f"{_where(p)}: from {imported} import {n}" for m, p in MODULES.items()
+            for imported, names in _imports(m, p) if imported.startswith("rllg_envs") for n in names
             if n.startswith("_") and not n.startswith("__")]
 
 
@@ -77,7 +88,8 @@ def test_the_module_list_covers_the_source():
 
 @pytest.mark.parametrize("module", sorted(FLOOR))
 def test_the_floor_imports_only_the_floor(module):
-    bad = [f"{MODULES[module].relative_to(ROOT)} imports {imported}" for imported, _ in _imports(MODULES[module])
+    path = MODULES[module]
+    bad = [f"{path.relative_to(ROOT)} imports {imported}" for imported, _ in _imports(module, path)
            if (imported == "rllg_envs" or imported.startswith("rllg_envs.")) and imported not in FLOOR]
     assert not bad, bad
 
@@ -86,7 +98,7 @@ def test_environments_import_neither_the_task_table_nor_guides_nor_agents():
     assert not _violations("rllg_envs.envs", ABOVE_THE_ENVS)
     # "from rllg_envs import TASKS" would reach the table through the package's namespace.
     bad = [f"{p.relative_to(ROOT)}: from rllg_envs import {names}" for n, p in MODULES.items()
-           if n.startswith("rllg_envs.envs") for imported, names in _imports(p) if imported == "rllg_envs" and names]
+           if n.startswith("rllg_envs.envs") for imported, names in _imports(n, p) if imported == "rllg_envs" and names]
     assert not bad, bad
 
 
@@ -99,14 +111,34 @@ def test_no_private_name_crosses_a_module():
 
 
 def test_the_rules_catch_what_they_forbid(tmp_path, monkeypatch):
-    """The checker itself: a guide that imports an env (lazily), an agent module and a private name."""
+    """The checker itself: a guide that imports an env (lazily), an agent module and a private
+    name, absolutely and relatively (from a module and from a package's __init__)."""
     bad = tmp_path / "bad_guide.py"
     bad.write_text("def f():\n    from rllg_envs.envs.safe_cartpole import SafeCartpoleEnv\n"
-                   "from rllg_envs.baselines.trainer import _private\n")
+                   "from rllg_envs.baselines.trainer import _private\n"
+                   "from ..baselines import report\n"
+                   "from ..envs.point_mass import _hidden\n"
+                   "from . import scripted\n")  # a sibling guide: allowed
+    (tmp_path / "badpkg").mkdir()
+    init = tmp_path / "badpkg" / "__init__.py"
+    init.write_text("from ... import registration\nfrom ..trained import load_guide\n")
     monkeypatch.setitem(MODULES, "rllg_envs.guides.bad_guide", bad)
+    monkeypatch.setitem(MODULES, "rllg_envs.guides.badpkg", init)
+    assert sorted(_imports("rllg_envs.guides.bad_guide", bad)) == [
+        ("rllg_envs.baselines.report", ()), ("rllg_envs.baselines.trainer", ("_private",)),
+        ("rllg_envs.envs.point_mass", ("_hidden",)), ("rllg_envs.envs.safe_cartpole", ("SafeCartpoleEnv",)),
+        ("rllg_envs.guides.scripted", ())]
+    assert sorted(_imports("rllg_envs.guides.badpkg", init)) == [
+        ("rllg_envs.guides.trained", ("load_guide",)), ("rllg_envs.registration", ())]
     assert sorted(_violations("rllg_envs.guides", ABOVE_THE_GUIDES)) == [
-        f"{bad} imports rllg_envs.baselines.trainer", f"{bad} imports rllg_envs.envs.safe_cartpole"]
-    assert _private_imports() == [f"{bad}: from rllg_envs.baselines.trainer import _private"]
+        f"{bad} imports rllg_envs.baselines.report", f"{bad} imports rllg_envs.baselines.trainer",
+        f"{bad} imports rllg_envs.envs.point_mass", f"{bad} imports rllg_envs.envs.safe_cartpole",
+        f"{init} imports rllg_envs.registration"]
+    assert sorted(_private_imports()) == [f"{bad}: from rllg_envs.baselines.trainer import _private",
+                                          f"{bad}: from rllg_envs.envs.point_mass import _hidden"]
+    (tmp_path / "too_far.py").write_text("from .... import x\n")
+    with pytest.raises(ValueError, match="beyond the top-level package"):
+        list(_imports("rllg_envs.guides.too_far", tmp_path / "too_far.py"))
 
 
 def test_only_this_projects_checkout_maps_its_folders_into_the_namespace(tmp_path):

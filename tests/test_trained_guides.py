@@ -14,6 +14,16 @@ from rllg_envs.episodes import each, run_episodes
 from rllg_envs.guide import DegradedGuide, observation_noise
 from rllg_envs.guides import trained
 from rllg_envs.guides.trained import GuideWeightsError, load_guide, read_manifest
+from rllg_envs.layouts import (
+    BALL_POSITION_SCALE,
+    REACH_OBSTACLES,
+    REACH_OFFSET_SCALE,
+    BallInCupObs,
+    PointCircleObs,
+    PointFallObs,
+    PointMassObs,
+    SafeCartpoleObs,
+)
 
 from conftest import ALL_TASKS
 
@@ -234,19 +244,76 @@ def test_noise_bias_slowdown_act_as_documented():
         degrade(base, soft_lambda=0.1)
 
 
+# Observations at chosen margins, built from each task's layout (rllg_envs/layouts.py): each
+# setter writes the columns its margin (rllg_envs/confidence.py) reads, so that margin = m.
+def _ball_in_cup_at(obs, m):  # ball straight above the cup (dx = 0): only "below" trusts
+    obs[:, BallInCupObs.BALL_X] = obs[:, BallInCupObs.CUP_X]
+    obs[:, BallInCupObs.BALL_Z] = obs[:, BallInCupObs.CUP_Z] + confidence.BALL_BELOW_CUP_DZ - m
+
+
+def _point_mass_at(obs, m):
+    obs[:, PointMassObs.X], obs[:, PointMassObs.Y] = confidence.POINT_MASS_BIG_GOAL + m, 0.0
+
+
+def _safe_cartpole_at(obs, m):
+    obs[:, SafeCartpoleObs.X] = confidence.SAFE_CARTPOLE_GUIDE_ZONE + m
+
+
+def _point_circle_at(obs, m):
+    obs[:, PointCircleObs.X] = (confidence.POINT_CIRCLE_GUIDE_ZONE + m) * BALL_POSITION_SCALE
+
+
+def _point_reach_at(obs, m):  # obstacle 0 at 3 − m straight ahead, the others ~70 m away
+    obs[:, REACH_OBSTACLES] = 50.0 / REACH_OFFSET_SCALE
+    obs[:, REACH_OBSTACLES.start] = (confidence.POINT_REACH_GUIDE_RADIUS - m) / REACH_OFFSET_SCALE
+    obs[:, REACH_OBSTACLES.start + 1] = 0.0
+
+
+def _point_fall_at(obs, m):  # block offset in [0, 1]: margin 0 (fully pushed) is its only λ = 0
+    obs[:, PointFallObs.BLOCK_DY] = 1.0 - m
+
+
+#: task: (soft-λ width in the margin's units, the lowest margin its observations reach, setter)
+_AT_MARGIN = {
+    "RLLG/BallInCup-v0": (0.04, -np.inf, _ball_in_cup_at),
+    "RLLG/PointCircle-v0": (0.5, -np.inf, _point_circle_at),
+    "RLLG/PointFall-v0": (0.2, 0.0, _point_fall_at),
+    "RLLG/PointMass-v0": (0.05, -np.inf, _point_mass_at),
+    "RLLG/PointReach-v0": (0.5, -np.inf, _point_reach_at),
+    "RLLG/SafeCartpole-v0": (0.1, -np.inf, _safe_cartpole_at),
+}
+#: margins of the built observations, in widths: λ = 0, the boundary, the ramp, beyond it
+_WIDTHS = np.array([-1.0, -0.5, -0.25, 0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.5, 3.0])
+
+
 @pytest.mark.parametrize("task", ALL_TASKS)
 def test_soft_lambda_ramps_inside_the_hard_region(task):
+    """Soft λ: 0 wherever λ = 0, a monotone smoothstep ramp over the first ``width`` of margin
+    inside the trusted region (smoothstep), 1 beyond it; never above the hard λ."""
     hard, margin = rllg_envs.task_spec(task).confidence, rllg_envs.task_spec(task).margin
-    obs = _obs(task)
+    width, lowest, at = _AT_MARGIN[task]
+    rollout = _obs(task)
+    targets = np.maximum(width * _WIDTHS, lowest)
+    built = rollout[: len(targets)].copy()  # the other columns as observed
+    at(built, targets.astype(built.dtype))
+    np.testing.assert_allclose(margin(built), targets, atol=1e-5)  # the layout read as the margin reads it
+    obs = np.concatenate([rollout, built])
     h, m = hard(obs), margin(obs)
     assert np.all((m > 0) <= (h == 1)) and np.all(h[m < 0] == 0)  # the margin's sign is λ
-    width = float(np.quantile(np.abs(m), 0.5)) + 1e-3
     soft = make_guide(task, quality={"soft_lambda": width}).confidence(obs)
-    assert np.all(soft <= h + 1e-6) and np.all(soft[m >= width] == 1) and np.all(soft[h == 0] == 0)
-    ramp = (m > 0) & (m < width)
+    zero, ramp, beyond = h == 0, (m > 0) & (m < width), m >= width
+    for name, region in (("λ = 0", zero), ("the ramp (0 < margin < width)", ramp), ("margin ≥ width", beyond)):
+        assert region.any(), f"{task}: no observation in {name}"
+    assert np.all(soft <= h + 1e-6) and np.all(soft[beyond] == 1) and np.all(soft[zero] == 0)
     order = np.argsort(m[ramp])
     # A monotone ramp (up to float32 rounding of nearly equal margins).
     assert np.all(soft[ramp] > 0) and np.all(np.diff(soft[ramp][order]) >= -1e-6)
+    # On the built ramp (margins 0.1 … 0.9 widths): strictly rising, below 1, the documented
+    # smoothstep 3t² − 2t³ of t = margin / width (½ half-way).
+    inside = (targets > 0) & (targets < width)
+    built_soft, t = soft[len(rollout):][inside], targets[inside] / width
+    assert len(t) == 5 and np.all(np.diff(built_soft) > 0) and np.all(built_soft < 1)
+    np.testing.assert_allclose(built_soft, t * t * (3 - 2 * t), atol=1e-4)
 
 
 def test_env_kwarg_degrades_only_the_guide():

@@ -40,25 +40,35 @@ def test_sag_on_safe_cartpole_never_violates(tmp_path):
     assert 0.0 < rows[-1]["guide_share"] < 1.0
 
 
-def _resume_config(out, epochs):
+def _resume_config(out, epochs, replay_size=900):
     return TrainConfig(agent="pag", env="RLLG/SafeCartpole-v0", seed=4, epochs=epochs, steps_per_epoch=400,
-                       start_steps=300, eval_episodes=1, replay_size=900, out=str(out), compile=False,
+                       start_steps=300, eval_episodes=1, replay_size=replay_size, out=str(out), compile=False,
                        progress=False)
 
 
+def _chunks(run_dir):
+    return sorted(p.name for p in (run_dir / "buffer").glob("*.npz"))
+
+
 def test_resume_equals_uninterrupted(tmp_path):
-    train(_resume_config(tmp_path / "full", 4))
-    train(_resume_config(tmp_path / "cut", 2))  # "killed" after epoch 1
+    """Also after old replay chunks were pruned: a 500-transition buffer at 400 steps an epoch
+    keeps ceil(500/400) + 1 = 3 chunks per checkpoint; the resume rebuilds the wrapped buffer
+    from the last two."""
+    train(_resume_config(tmp_path / "full", 5, replay_size=500))
+    train(_resume_config(tmp_path / "cut", 4, replay_size=500))  # "killed" after epoch 3
+    assert _chunks(tmp_path / "cut") == ["chunk_000001.npz", "chunk_000002.npz", "chunk_000003.npz"]  # 0 pruned
     # A kill between the CSV row and the checkpoint leaves an extra row: resume drops it.
+    with open(tmp_path / "cut" / "metrics.csv") as f:
+        width = len(f.readline().split(","))
     with open(tmp_path / "cut" / "metrics.csv", "a") as f:
-        f.write("2,999,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0\n")
-    train(_resume_config(tmp_path / "cut", 4), resume=True)
+        f.write(",".join(["4", "999"] + ["0"] * (width - 2)) + "\n")
+    train(_resume_config(tmp_path / "cut", 5, replay_size=500), resume=True)
+    assert _chunks(tmp_path / "cut") == _chunks(tmp_path / "full") == [
+        "chunk_000002.npz", "chunk_000003.npz", "chunk_000004.npz"]
     full, cut = _rows(tmp_path / "full"), _rows(tmp_path / "cut")
-    assert len(full) == len(cut) == 4
+    assert len(full) == len(cut) == 5
     for a, b in zip(full, cut):
         assert {k: v for k, v in a.items() if k not in TIMING} == {k: v for k, v in b.items() if k not in TIMING}
-    # The replay buffer (900) wrapped: old chunks beyond the capacity were pruned.
-    assert len(list((tmp_path / "cut" / "buffer").glob("*.npz"))) <= 4
 
 
 def test_an_extended_run_records_its_new_budget_and_the_report_reads_every_epoch(tmp_path):
