@@ -256,6 +256,25 @@ def _mix64(x: np.ndarray) -> np.ndarray:
     return x ^ (x >> np.uint64(31))
 
 
+_MASK = 2**64 - 1
+
+
+def _mix64_int(x: int) -> int:
+    """:func:`_mix64` on one Python int (mod 2⁶⁴)."""
+    x = ((x ^ (x >> 30)) * int(_MIX_1)) & _MASK
+    x = ((x ^ (x >> 27)) * int(_MIX_2)) & _MASK
+    return x ^ (x >> 31)
+
+
+def _row_draws(row_bits: list[int], action_dim: int, seed: int) -> list[int]:
+    """The ``2·action_dim`` hashed draws of one observation row (its float32 bits)."""
+    golden = int(_GOLDEN)
+    h = _mix64_int((seed + golden) & _MASK)
+    for b in row_bits:
+        h = (_mix64_int(h ^ b) + golden) & _MASK
+    return [_mix64_int((h + k * golden) & _MASK) for k in range(1, 2 * action_dim + 1)]
+
+
 def observation_noise(obs: np.ndarray, action_dim: int, seed: int) -> np.ndarray:
     """Standard normal noise ``(N, action_dim)`` that is a pure function of each float32
     observation row (its bits) and ``seed``: a hash of the row feeds Box–Muller.
@@ -267,12 +286,15 @@ def observation_noise(obs: np.ndarray, action_dim: int, seed: int) -> np.ndarray
     observations; revisiting the exact same observation gives the same draw.
     """
     # + 0.0 turns -0.0 into +0.0: observations that compare equal get the same draw.
-    bits = (np.ascontiguousarray(obs, dtype=np.float32) + np.float32(0.0)).view(np.uint32).astype(np.uint64)
-    h = np.full(len(bits), _mix64(np.array([seed], dtype=np.uint64) + _GOLDEN)[0], dtype=np.uint64)
-    for col in bits.T:
-        h = _mix64(h ^ col) + _GOLDEN
-    k = np.arange(1, 2 * action_dim + 1, dtype=np.uint64)
-    draws = _mix64(h[:, None] + k[None, :] * _GOLDEN)
+    bits = (np.ascontiguousarray(obs, dtype=np.float32) + np.float32(0.0)).view(np.uint32)
+    if len(bits) == 1:  # an env step: the same integers in Python, ~10x cheaper than numpy's per-column calls
+        draws = np.array([_row_draws(bits[0].tolist(), action_dim, seed)], dtype=np.uint64)
+    else:
+        h = np.full(len(bits), _mix64(np.array([seed], dtype=np.uint64) + _GOLDEN)[0], dtype=np.uint64)
+        for col in bits.T.astype(np.uint64):
+            h = _mix64(h ^ col) + _GOLDEN
+        k = np.arange(1, 2 * action_dim + 1, dtype=np.uint64)
+        draws = _mix64(h[:, None] + k[None, :] * _GOLDEN)
     u = ((draws >> np.uint64(11)).astype(np.float64) + 0.5) / 2.0**53  # in (0, 1)
     u1, u2 = u[:, :action_dim], u[:, action_dim:]
     return (np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)).astype(np.float32)
