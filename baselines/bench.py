@@ -191,7 +191,7 @@ def expand(agents: list[str], tasks: list[str], seeds: list[int], grid: dict[str
             specs += [RunSpec(agent, task, seed, params, protocol) for seed in seeds]
     unused = sorted(set(grid) - used)
     if unused:
-        flags = [f"--{k.replace('_', '-')}s" if k == "seed" else f"--{k.replace('_', '-')}"
+        flags = [{"seed": "--seeds", "compile": "--no-compile"}.get(k, f"--{k.replace('_', '-')}")
                  for k in unused if k in PROTOCOL_OPTIONS or k == "seed"]
         hint = f" ({', '.join(flags)}: a flag of the whole sweep, not a grid key)" if flags else ""
         raise ValueError(f"--grid key(s) {unused} apply to none of the agents {agents} on {tasks}{hint}")

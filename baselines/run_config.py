@@ -252,7 +252,9 @@ def check_env_id(env_id: str) -> None:
     try:
         gym.spec(bare)
     except gym.error.Error as err:
-        hint = did_you_mean(bare, [*rllg_envs.TASKS, *VARIANTS])
+        # An RLLG task only where Gymnasium has no name to offer ("CartPole-v2" is CartPole's).
+        known_name = not isinstance(err, (gym.error.NameNotFound, gym.error.NamespaceNotFound))
+        hint = "" if known_name or "Did you mean" in str(err) else did_you_mean(bare, [*rllg_envs.TASKS, *VARIANTS])
         raise UnknownTaskError(f"unknown env id {env_id!r} ({type(err).__name__}: {err});{hint}"
                                f" RLLG tasks: {sorted(rllg_envs.TASKS)}") from None
 

@@ -131,6 +131,9 @@ class Trainer(EpochLoop):
         if guide is None:
             guide = getattr(self.env.unwrapped, "guide", None)
         if guide is not None:
+            check = getattr(self.env.unwrapped, "check_guide", None)  # an RLLG env: not another task's guide
+            if check is not None:
+                check(guide)
             shape = (self.env.observation_space.shape[0], self.env.action_space.shape[0])
             if (guide.obs_dim, guide.action_dim) != shape:
                 raise ValueError(f"guide {guide.name} has dims ({guide.obs_dim}, {guide.action_dim}); "

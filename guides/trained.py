@@ -194,10 +194,10 @@ def _check_layers(layers, name: str) -> None:
     """``(w, b)`` pairs that chain, ``w`` 2-d ``(in, out)`` and ``b`` ``(out,)``, all finite."""
     if not layers:
         raise ValueError(f"{name}: an MLP needs at least one (w, b) layer")
-    fan_in = layers[0][0].shape[0] if layers[0][0].ndim == 2 else None
+    fan_in = layers[0][0].shape[0] if layers[0][0].ndim == 2 else "in"
     for i, (w, b) in enumerate(layers):
         if w.ndim != 2 or w.shape[0] != fan_in or b.shape != (w.shape[1],):
-            raise ValueError(f"{name}: layer {i} must be w ({fan_in}, out) and b (out,) to chain, "
+            raise ValueError(f"{name}: layer {i} must be a 2-d w ({fan_in}, out) and b (out,) to chain, "
                              f"got w {w.shape}, b {b.shape}")
         if not (np.isfinite(w).all() and np.isfinite(b).all()):
             raise ValueError(f"{name}: layer {i} holds NaN or inf values")
@@ -207,7 +207,8 @@ def _check_layers(layers, name: str) -> None:
 def _scale_of(value) -> tuple[float, ...] | None:
     if value is None:
         return None
-    if not isinstance(value, (list, tuple)):
+    if not isinstance(value, (list, tuple)) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
         raise TypeError(value)
     return tuple(float(v) for v in value)
 

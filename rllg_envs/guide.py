@@ -52,6 +52,11 @@ class Guide:
 
     task_id: str | None = None
 
+    def task_ids(self) -> set[str]:
+        """The tasks this guide, or any guide inside it (a composite's parts, a degraded
+        guide's base), was made for; an env refuses a guide with another task among them."""
+        return set() if self.task_id is None else {self.task_id}
+
     def __init__(self, obs_dim: int, action_dim: int, name: str = "guide"):
         if obs_dim < 1 or action_dim < 1:
             raise ValueError(f"{name}: obs_dim and action_dim must be positive, got {obs_dim}, {action_dim}")
@@ -226,6 +231,9 @@ class CompositeGuide(Guide):
         tasks = {g.task_id for g in guides}
         self.task_id = tasks.pop() if len(tasks) == 1 else None
 
+    def task_ids(self) -> set[str]:
+        return set().union(*(g.task_ids() for g in self.guides))
+
     # Each part's output is checked under its own name: a part's λ of -5 would vanish in the max.
     def _stacked_confidence(self, obs):
         n = len(obs)
@@ -286,8 +294,9 @@ def observation_noise(obs: np.ndarray, action_dim: int, seed: int) -> np.ndarray
     observations; revisiting the exact same observation gives the same draw.
     """
     # + 0.0 turns -0.0 into +0.0: observations that compare equal get the same draw.
+    seed = int(seed)
     bits = (np.ascontiguousarray(obs, dtype=np.float32) + np.float32(0.0)).view(np.uint32)
-    if len(bits) == 1:  # an env step: the same integers in Python, ~10x cheaper than numpy's per-column calls
+    if bits.ndim == 2 and len(bits) == 1:  # an env step: the same integers in Python, ~10x cheaper than numpy's per-column calls
         draws = np.array([_row_draws(bits[0].tolist(), action_dim, seed)], dtype=np.uint64)
     else:
         h = np.full(len(bits), _mix64(np.array([seed], dtype=np.uint64) + _GOLDEN)[0], dtype=np.uint64)
@@ -331,6 +340,9 @@ class DegradedGuide(Guide):
                                  "boundary (a task declaration's margin)")
         self.soft_lambda = None if soft_lambda is None else float(soft_lambda)
         self.margin = margin
+
+    def task_ids(self) -> set[str]:
+        return self.base.task_ids()
 
     def _per_dim(self, value, what):
         where = f"degrade({self.base.name}): {what}"

@@ -13,7 +13,6 @@ agents (the agents' defaults are plain data here; :mod:`rllg_envs.baselines` rea
 
 from __future__ import annotations
 
-import copy
 import importlib
 import re
 from dataclasses import dataclass, field, replace
@@ -168,9 +167,10 @@ class TaskSpec:
                 f"task {self.id} has no guide {name!r};{did_you_mean(name, self.guides)} "
                 f"available: {sorted(self.guides)}"
             )
-        # A copy, tagged with this task (a variant's guide is its task's): an env refuses a
-        # guide tagged with another task.  A copy, since a factory may return a shared object.
-        guide = copy.copy(self.guides[name].build(self.id))
+        # Tagged with this task (a variant's guide is its task's): an env refuses a guide
+        # tagged with another task.  On a copy, since a factory may return a shared object;
+        # a plain one (copy.copy would pickle, and a guide may refuse that or reload weights).
+        guide = _shallow_copy(self.guides[name].build(self.id))
         guide.task_id = self.variant_of or self.id
         if not quality:
             return guide
@@ -186,6 +186,19 @@ class TaskSpec:
     def variant(self, v: Variant) -> "TaskSpec":
         """The spec registered under a variant's id."""
         return replace(self, id=v.id, kwargs={**self.kwargs, **v.kwargs}, variants=(), page=None, variant_of=self.id)
+
+
+def _shallow_copy(obj):
+    """A new object of ``obj``'s class sharing its attributes (``__dict__`` and slots),
+    without the pickle protocol that ``copy.copy`` goes through."""
+    new = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    for cls in type(obj).__mro__:
+        slots = getattr(cls, "__slots__", ())
+        for slot in (slots,) if isinstance(slots, str) else slots:
+            if slot not in ("__dict__", "__weakref__") and hasattr(obj, slot):
+                setattr(new, slot, getattr(obj, slot))
+    return new
 
 
 def declare(env_cls: type, **fields) -> TaskSpec:

@@ -359,3 +359,22 @@ def test_report_checks_its_options_before_writing_anything(tmp_path, capsys):
             cli_main(["report", str(runs), "--out", str(tmp_path / "report"), "--no-plots", *argv])
         assert stop.value.code == 2 and message in capsys.readouterr().err, argv
         assert not (tmp_path / "report").exists()
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v2", "Cartpole-v1"])
+def test_a_gymnasium_typo_gets_gymnasium_s_hint_not_an_rllg_task(env_id):
+    """CartPole-v2 is a version Gymnasium lacks, Cartpole-v1 a name it can correct: an
+    RLLG task ("RLLG/SafeCartpole-v0") would be the wrong suggestion for both."""
+    from rllg_envs import UnknownTaskError
+    from rllg_envs.baselines.run_config import check_env_id
+
+    with pytest.raises(UnknownTaskError) as err:
+        check_env_id(env_id)
+    assert f"unknown env id {env_id!r}" in str(err.value) and "did you mean 'RLLG/" not in str(err.value)
+
+
+def test_the_grid_hint_names_the_sweep_flag_as_it_is_spelt(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        cli_main(["bench", "--agent", "sac", "--task", "RLLG/PointMass-v0", "--seeds", "0", "--grid", "compile=0",
+                  "--dry-run", "--out", str(tmp_path / "b")])
+    assert "(--no-compile: a flag of the whole sweep, not a grid key)" in capsys.readouterr().err

@@ -107,3 +107,36 @@ def test_a_fresh_process_finds_it_by_module_prefix(tmp_path):
                           capture_output=True, text=True, env=env, timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert len((tmp_path / "run" / "metrics.csv").read_text().splitlines()) == 3
+
+
+def test_a_second_declaration_of_the_env_takes_its_own_guides():
+    """A TaskSpec registered without declare() reuses Dodge's class: its guides are Dodge's
+    task's, and a guide that refuses pickling is still tagged (no copy.copy)."""
+    from rllg_envs import GuideEntry
+
+    rllg_envs.register_task(rllg_envs.TaskSpec(**{**dodge.TASK.__dict__, "id": "Toy/DodgeTwice-v0", "guides": {
+        "default": dodge.TASK.guides["default"], "sealed": GuideEntry("dodge:sealed_guide", "refuses pickling")}}))
+    guide = rllg_envs.make_guide("Toy/DodgeTwice-v0")
+    assert guide.task_id == "Toy/DodgeTwice-v0"
+    obs, info = gym.make("Toy/DodgeTwice-v0", guide=guide).reset(seed=0)
+    assert info["guide_action"].tolist() == guide.action(obs).tolist()
+    sealed = rllg_envs.make_guide("Toy/DodgeTwice-v0", "sealed")
+    assert sealed.task_id == "Toy/DodgeTwice-v0" and type(sealed) is dodge.SealedGuide
+    gym.make("Toy/Dodge-v0", guide=sealed).reset(seed=0)  # the same env class: the same task
+
+
+def test_another_tasks_guide_is_refused_inside_a_composite_and_by_the_trainer(tmp_path):
+    from rllg_envs.baselines.trainer import TrainConfig, Trainer
+
+    cartpole = rllg_envs.make_guide("RLLG/SafeCartpole-v0")  # 5 → 1, not Dodge's 1 → 1: dims differ anyway
+    circle, cup = rllg_envs.make_guide("RLLG/PointCircle-v0"), rllg_envs.make_guide("RLLG/BallInCup-v0")
+    mixed = rllg_envs.CompositeGuide([circle, cup])
+    assert mixed.task_id is None and mixed.task_ids() == {"RLLG/PointCircle-v0", "RLLG/BallInCup-v0"}
+    for guide in (mixed, rllg_envs.degrade(mixed, noise=0.1)):
+        with pytest.raises(ValueError, match="was made for RLLG/BallInCup-v0, not this task"):
+            gym.make("RLLG/PointCircle-v0", guide=guide)
+    config = TrainConfig(agent="sag", env="RLLG/PointCircle-v0", epochs=1, steps_per_epoch=100, start_steps=50,
+                         eval_episodes=1, compile=False, progress=False, out=str(tmp_path / "run"))
+    with pytest.raises(ValueError, match="guide ball_in_cup_guide was made for RLLG/BallInCup-v0"):
+        Trainer(config, guide=cup)
+    assert not (tmp_path / "run").exists() and cartpole.task_ids() == {"RLLG/SafeCartpole-v0"}

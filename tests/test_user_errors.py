@@ -368,7 +368,7 @@ def test_an_mlp_guide_checks_its_layers_when_built():
     from rllg_envs.guides.trained import MLPPolicyGuide
 
     unchained = [(np.zeros((8, 64)), np.zeros(64)), (np.zeros((32, 4)), np.zeros(4))]
-    with pytest.raises(ValueError, match=r"mine: layer 1 must be w \(64, out\) and b \(out,\) to chain, got w \(32, 4\)"):
+    with pytest.raises(ValueError, match=r"mine: layer 1 must be a 2-d w \(64, out\) and b \(out,\) to chain, got w \(32, 4\)"):
         MLPPolicyGuide(unchained, _always_trusted, name="mine")
     with pytest.raises(ValueError, match="mine: layer 0 holds NaN or inf values"):
         MLPPolicyGuide([(np.zeros((8, 4)), np.full(4, np.nan))], _always_trusted, name="mine")
@@ -465,3 +465,12 @@ def test_did_you_mean_looks_past_the_text_all_names_share(name, candidates, expe
     from rllg_envs._errors import closest
 
     assert closest(name, candidates) == expected
+
+
+def test_observation_noise_takes_numpy_seeds_and_one_row_like_many():
+    from rllg_envs.guide import observation_noise
+
+    rows = np.random.default_rng(0).normal(size=(4, 3)).astype(np.float32)
+    for seed in (0, np.uint64(5), np.int64(5), np.uint64(2**64 - 1)):
+        batch = observation_noise(rows, 2, seed)
+        assert [observation_noise(r[None], 2, seed).tolist()[0] for r in rows] == batch.tolist(), seed

@@ -71,16 +71,32 @@ class RLLGEnv(gym.Env):
                 f"{self.task_id}: guide must be a guide name, a Guide, a dict of guide-quality knobs or None, "
                 f"got {type(guide).__name__}"
             )
-        if self.guide.task_id not in (None, self.task_id):
-            raise ValueError(
-                f"{self.task_id}: guide {self.guide.name} was made for {self.guide.task_id}, not this task; "
-                f"pass guide='default', make_guide({self.task_id!r}), your own Guide, or None"
-            )
+        self.check_guide(self.guide)
         if (self.guide.obs_dim, self.guide.action_dim) != (obs_dim, act_dim):
             raise ValueError(
                 f"{self.task_id}: guide {self.guide.name} expects obs_dim={self.guide.obs_dim}, "
                 f"action_dim={self.guide.action_dim}; this task has {obs_dim}, {act_dim}"
             )
+
+    def check_guide(self, guide: Guide) -> None:
+        """Refuse a guide made for another task (Ball-in-Cup's and Point-Circle's guides have
+        the same dimensions).  A task made from this env class, or from a class this env
+        derives from, is this task (a variant, or a second declaration of it)."""
+        for tag in sorted(guide.task_ids()):
+            if tag != self.task_id and not self._is_made_like_this(tag):
+                raise ValueError(
+                    f"{self.task_id}: guide {guide.name} was made for {tag}, not this task; pass "
+                    f"guide='default', make_guide() of this task, your own Guide, or None"
+                )
+
+    def _is_made_like_this(self, task_id: str) -> bool:
+        """Whether Gymnasium's registration of ``task_id`` makes this env's class or a base of it."""
+        try:
+            entry_point = gym.spec(task_id).entry_point
+            cls = gym.envs.registration.load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
+        except (gym.error.Error, ImportError, AttributeError, ValueError):
+            return False
+        return isinstance(cls, type) and isinstance(self, cls)
 
     def _named_guide(self, name: str, knobs: dict | None) -> Guide:
         """The declaration's guide ``name``; a mistake names the argument the user gave."""

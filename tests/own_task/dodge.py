@@ -69,3 +69,14 @@ TASK = register_task(declare(
     guides={"default": GuideEntry(f"{__name__}:guide", "full speed towards the centre where |x| >= 0.7")},
     agents=AgentDefaults(hidden=(16, 16), replay_size=10_000, epochs=20, phi=0.5),
 ))
+
+
+class SealedGuide(FunctionGuide):
+    """A guide that refuses to be pickled (as one holding a native handle would)."""
+
+    def __getstate__(self):
+        raise TypeError("a sealed guide cannot be pickled")
+
+
+def sealed_guide() -> SealedGuide:
+    return SealedGuide(guide_action, confidence, obs_dim=1, action_dim=1, name="sealed_guide")
