@@ -252,7 +252,11 @@ def _protocol_diff(spec: RunSpec, run_dir: Path) -> dict:
     spec_path = run_dir / "spec.json"
     if not spec_path.exists():
         return {}
-    old = json.loads(spec_path.read_text())["protocol"]
+    try:
+        old = json.loads(spec_path.read_text())["protocol"]
+    except (json.JSONDecodeError, KeyError, TypeError) as err:
+        raise ValueError(f"{spec_path} is damaged ({type(err).__name__}: {err}); remove the run's folder to "
+                         "run it again") from None
     return {k: (old[k], getattr(spec.protocol, k)) for k in PROTOCOL_FIELDS if old[k] != getattr(spec.protocol, k)}
 
 
@@ -324,6 +328,9 @@ SUMMARY_KEYS = ("epochs", "env_steps", "final_eval_return", "best_eval_return", 
 
 
 def _run(spec: RunSpec, run_dir: Path) -> str:
+    # One core per run: inductor would otherwise compile with a pool as wide as the node
+    # (up to 32 processes a run on a big node); read when torch first loads inductor.
+    os.environ.setdefault("TORCHINDUCTOR_COMPILE_THREADS", "1")
     import torch
 
     torch.set_num_threads(1)
@@ -343,8 +350,9 @@ def _run(spec: RunSpec, run_dir: Path) -> str:
             raise ValueError(f"{run_dir} is complete with {done} epochs, more than the {spec.epochs} asked for")
         summary_path.unlink()  # more epochs asked for: extend the run
     run_dir.mkdir(parents=True, exist_ok=True)
-    spec_path.write_text(json.dumps(spec.to_json(), indent=2))
-    (run_dir / "versions.json").write_text(json.dumps(package_versions(), indent=2))
+    # Atomic: a kill mid-write must not leave a half file that every later attempt trips on.
+    atomic_write(spec_path, lambda f: f.write(json.dumps(spec.to_json(), indent=2).encode()))
+    atomic_write(run_dir / "versions.json", lambda f: f.write(json.dumps(package_versions(), indent=2).encode()))
     started = (run_dir / "metrics.csv").exists()
     resumed = (_run_reference if spec.agent in AGENT_NAMES else _run_third_party)(spec, run_dir, started)
     write_summary(spec, run_dir)
@@ -453,7 +461,7 @@ def _local_map(specs: list[RunSpec], out: str, workers: int):
             yield spec, run_one(spec.to_json(), out)
         return
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     # Workers are recycled by giving each pool at most RUNS_PER_WORKER runs per worker, then a
     # fresh pool.  Not max_tasks_per_child: with the spawn context it deadlocks once the first
@@ -461,14 +469,37 @@ def _local_map(specs: list[RunSpec], out: str, workers: int):
     chunk = max(1, workers) * RUNS_PER_WORKER
     for start in range(0, len(specs), chunk):
         batch = specs[start:start + chunk]
-        with ProcessPoolExecutor(max_workers=min(workers, len(batch)), mp_context=mp.get_context("spawn")) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(batch)), mp_context=mp.get_context("spawn"))
+        try:
             futures = {pool.submit(run_one, spec.to_json(), out): spec for spec in batch}
-            for future in as_completed(futures):
-                spec = futures[future]
-                try:
-                    yield spec, future.result()
-                except Exception as err:  # noqa: BLE001 — e.g. BrokenProcessPool: the worker died
-                    yield spec, _crashed(spec, out, err)
+            pending = set(futures)
+            while pending:
+                # A timed wait: a blocking one is not interrupted by Ctrl-C (seen here: the
+                # driver heard it only when a run ended).
+                done, pending = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
+                for future in done:
+                    spec = futures[future]
+                    try:
+                        yield spec, future.result()
+                    except Exception as err:  # noqa: BLE001 — e.g. BrokenProcessPool: the worker died
+                        yield spec, _crashed(spec, out, err)
+        except BaseException:
+            # Ctrl-C (or a consumer that stops): a plain shutdown would first run every queued
+            # run to its end.  Drop the queue and stop the workers; each run resumes from its
+            # last checkpoint (files are written atomically).
+            _stop_workers(pool)
+            raise
+        pool.shutdown(wait=True)
+
+
+def _stop_workers(pool) -> None:
+    # The processes first: shutdown() forgets them.  (CPython's attribute; 3.14 has terminate_workers.)
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.join(timeout=10)
 
 
 def _ray_map(specs: list[RunSpec], out: str, address: str | None, ray_init: dict | None):
@@ -490,8 +521,15 @@ def _ray_map(specs: list[RunSpec], out: str, address: str | None, ray_init: dict
 
 
 def _crashed(spec: RunSpec, out: str, err: Exception) -> dict:
-    return {"run_id": spec.run_id, "spec": spec.to_json(), "dir": str(Path(out) / spec.run_id), "status": "failed",
-            "error": f"worker lost: {type(err).__name__}: {err}", "seconds": float("nan")}
+    error = f"worker lost: {type(err).__name__}: {err}"
+    run_dir = Path(out) / spec.run_id
+    try:  # the listing points at error.txt: this attempt's, not an older one's
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "error.txt").write_text(error + "\n")
+    except OSError:
+        pass
+    return {"run_id": spec.run_id, "spec": spec.to_json(), "dir": str(run_dir), "status": "failed",
+            "error": error, "seconds": float("nan")}
 
 
 def default_workers() -> int:
@@ -520,6 +558,9 @@ def run_sweep(specs: list[RunSpec], out: str, backend: str = "local", workers: i
     Also writes ``OUT/sweep.json``: this invocation's runs, their status, attempts and errors.
     """
     check_sweep_options(out, backend, workers, retries)
+    # Absolute, resolved here: a Ray worker resolves a relative path against its own
+    # working directory (the raylet's, on each node), not the driver's.
+    out = str(Path(out).resolve())
     workers = default_workers() if workers is None else workers
     Path(out).mkdir(parents=True, exist_ok=True)
     final: dict[str, dict] = {}

@@ -85,14 +85,15 @@ def _epochs_done(out: str) -> int:
     return max(0, len(path.read_text().splitlines()) - 1) if path.exists() else 0
 
 
-def _resume_command(argv: list[str], out: str) -> str:
-    """This very command line, with ``--resume`` and an explicit ``--out``."""
+def _resume_command(argv: list[str], out: str, resume_flag: bool = True) -> str:
+    """This very command line, with an explicit ``--out`` (and ``--resume``: ``rllg train``;
+    ``rllg bench`` resumes by running the same command)."""
     import shlex
 
     argv = list(argv)
     if "--out" not in argv and not any(a.startswith("--out=") for a in argv):
         argv += ["--out", out]
-    if "--resume" not in argv:
+    if resume_flag and "--resume" not in argv:
         argv.append("--resume")
     return "rllg " + " ".join(shlex.quote(a) for a in argv)
 
@@ -152,8 +153,13 @@ def _bench(args) -> int:
             print(presets.cost_text(specs, presets.load_epoch_seconds(), epochs_left))
         return 0
     print(f"{len(specs)} runs into {args.out} ({args.backend} backend)", flush=True)
-    results = bench.run_sweep(specs, args.out, backend=args.backend, workers=args.workers, address=args.address,
-                              retries=args.retries)
+    try:
+        results = bench.run_sweep(specs, args.out, backend=args.backend, workers=args.workers, address=args.address,
+                                  retries=args.retries)
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: complete runs are kept in {args.out}, the others continue from their last epoch's "
+              f"checkpoint; continue with: {_resume_command(args.argv, args.out, resume_flag=False)}", file=sys.stderr)
+        return 130
     print(bench.listing(results))
     if args.report:
         from rllg_envs.baselines import report

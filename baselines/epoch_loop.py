@@ -88,7 +88,8 @@ class EpochLoop:
         the library versions) and the header of ``metrics.csv``."""
         self.out.mkdir(parents=True, exist_ok=True)
         stored = {self.config_key: asdict(self.config), **config, "versions": versions()}
-        (self.out / "config.json").write_text(json.dumps(stored, indent=2, default=str))
+        text = json.dumps(stored, indent=2, default=str).encode()
+        atomic_write(self.out / "config.json", lambda f: f.write(text))
         with open(self.out / "metrics.csv", "w", newline="") as f:
             csv.writer(f).writerow(CSV_COLUMNS)
 

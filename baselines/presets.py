@@ -113,4 +113,7 @@ def cost_text(specs: list[RunSpec], measured: dict, epochs_left: dict[str, int] 
         lines.append(f"note: the seconds are of epochs of {MEASURED_STEPS_PER_EPOCH} steps and "
                      f"{MEASURED_EVAL_EPISODES} evaluation episodes; these runs' epochs differ, so the estimate "
                      "is of the paper's protocol, not of theirs")
+    if not all(s.protocol.compile for s in specs):
+        lines.append("note: the seconds are of compiled updates; --no-compile (eager) updates are slower, so "
+                     "the estimate is low for these runs")
     return "\n".join(lines)

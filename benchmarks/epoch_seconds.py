@@ -6,18 +6,18 @@
 
 For every complete run below the directory (``summary.json``; with ``--seeds``, of those
 seeds; with ``--runs-on``, of the runs that the directory's ``machines.json`` lists under a
-machine whose name contains it), the median ``epoch_seconds`` of its epochs after the
-first (which holds the compile); per task and agent, the median over its runs (every
-configuration and seed).  The runs ran two at a time on a 2-core VM, so each figure is the
-wall time of one core, under that load.  The JSON's ``source`` says which runs.
+machine whose name contains it), its ``train_seconds`` and its epochs; per task and agent,
+the runs' summed seconds over their summed epochs (every configuration and seed).  A cost
+is a sum, so the mean it is: the first epoch's compile and the slow epochs count (a median
+per run, then over runs, as before, came out 14 % below what the same runs took).  The
+runs ran two at a time on a 2-core VM, so each figure is the wall time of one core, under
+that load.  The JSON's ``source`` says which runs.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
-import statistics
 from pathlib import Path
 
 from rllg_envs.baselines.names import parse_seeds
@@ -35,19 +35,18 @@ def _runs_on(root: Path, machine: str) -> set[str]:
 
 
 def measure(root: Path, seeds: set[int] | None = None, runs_on: str | None = None) -> tuple[dict, int]:
-    """({task: {agent: seconds}}, how many runs they are the medians of)."""
-    per: dict[str, dict[str, list[float]]] = {}
+    """({task: {agent: seconds per epoch}}, how many runs they are measured on)."""
+    per: dict[str, dict[str, list[tuple[float, int]]]] = {}
     allowed = _runs_on(root, runs_on) if runs_on else None
     for summary in sorted(root.rglob("summary.json")):
         d = summary.parent
         spec = json.loads((d / "spec.json").read_text())
         if (seeds is not None and spec["seed"] not in seeds) or (allowed is not None and spec["run_id"] not in allowed):
             continue
-        with open(d / "metrics.csv", newline="") as f:
-            secs = [float(r["epoch_seconds"]) for r in list(csv.DictReader(f))[1:]]
-        if secs:
-            per.setdefault(spec["task"], {}).setdefault(spec["agent"], []).append(statistics.median(secs))
-    seconds = {task: {agent: round(statistics.median(v), 3) for agent, v in sorted(agents.items())}
+        summary = json.loads(summary.read_text())
+        per.setdefault(spec["task"], {}).setdefault(spec["agent"], []).append(
+            (summary["train_seconds"], summary["epochs"]))
+    seconds = {task: {agent: round(sum(t for t, _ in v) / sum(e for _, e in v), 3) for agent, v in sorted(agents.items())}
                for task, agents in sorted(per.items())}
     return seconds, sum(len(v) for agents in per.values() for v in agents.values())
 
@@ -65,7 +64,7 @@ def main() -> None:
     seconds, runs = measure(args.root, seeds, args.runs_on)
     which = (f"seeds {args.seeds}, " if args.seeds else "") + (f"the runs on {args.runs_on}, " if args.runs_on else "")
     data = {"machine": args.machine,
-            "source": f"{args.root} at code {args.code or '?'}: {which}{runs} runs, the median over each task and agent's",
+            "source": f"{args.root} at code {args.code or '?'}: {which}{runs} runs, each task and agent's summed train_seconds over its summed epochs",
             "seconds": seconds}
     args.out.write_text(json.dumps(data, indent=2) + "\n")
     print(json.dumps(data, indent=2))

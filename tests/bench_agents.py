@@ -100,3 +100,13 @@ class NoUpdate:
 
 class HalfState(ConstantAgent):
     load_state_dict = None
+
+
+class Sleepy(ConstantAgent):
+    """Each update sleeps: a run that lasts until it is stopped."""
+
+    def update(self):
+        import time
+
+        time.sleep(0.5)
+        return super().update()

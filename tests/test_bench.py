@@ -694,3 +694,90 @@ def test_local_pool_recycles_workers_without_hanging(tmp_path):
     assert proc.returncode == 0, err
     assert json.loads(out.strip().splitlines()[-1]) == ["complete"] * 5
     assert len(list((tmp_path / "sweep").rglob("summary.json"))) == 5
+
+
+def test_a_relative_out_is_resolved_once_in_the_driver(tmp_path, monkeypatch):
+    """A Ray worker would resolve "runs/bench" against its own working directory (the
+    raylet's, on each node): the sweep hands its workers the driver's absolute path."""
+    monkeypatch.chdir(tmp_path)
+    specs = bench.expand(["bench_agents:ConstantAgent"], ["BenchToy/CostEvery5-v0"], [0],
+                         protocol=bench.Protocol(1, 40, 1, 0, False))
+    (result,) = bench.run_sweep(specs, "sweep", workers=0, log=lambda *_: None)
+    assert result["status"] == "complete" and result["dir"] == str(tmp_path / "sweep" / specs[0].run_id)
+    assert json.loads((tmp_path / "sweep" / "sweep.json").read_text())["out"] == str(tmp_path / "sweep")
+
+
+def test_a_lost_worker_leaves_its_own_error_txt_and_a_damaged_spec_is_named(tmp_path):
+    (spec,) = bench.expand(["sac"], [TASK], [0], protocol=TINY_PROTOCOL)
+    run_dir = tmp_path / spec.run_id
+    run_dir.mkdir(parents=True)
+    (run_dir / "error.txt").write_text("an older attempt's traceback")
+    result = bench._crashed(spec, str(tmp_path), RuntimeError("node 3 died"))
+    assert result["error"] == "worker lost: RuntimeError: node 3 died"
+    assert (run_dir / "error.txt").read_text() == "worker lost: RuntimeError: node 3 died\n"
+    (run_dir / "spec.json").write_text('{"protocol": {"epo')  # a kill mid-write, before writes were atomic
+    with pytest.raises(ValueError, match=rf"{run_dir / 'spec.json'} is damaged .*remove the run's folder"):
+        bench.planned(spec, tmp_path)
+
+
+def test_the_cost_estimate_says_eager_updates_are_slower(tmp_path, capsys):
+    from rllg_envs.baselines import presets
+
+    measured = presets.load_epoch_seconds()
+    eager = bench.expand(["sac"], [TASK], [0], protocol=bench.Protocol(100, 1000, 5, 1000, False))
+    assert "note: the seconds are of compiled updates; --no-compile" in presets.cost_text(eager, measured)
+    compiled = bench.expand(["sac"], [TASK], [0], protocol=bench.Protocol(100, 1000, 5, 1000, True))
+    assert "note:" not in presets.cost_text(compiled, measured)
+
+
+def test_ctrl_c_on_the_sweep_driver_says_how_to_continue(tmp_path, monkeypatch, capsys):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench, "run_sweep", interrupted)
+    argv = ["bench", "--agent", "sac", "--task", TASK, "--seeds", "0", "--out", str(tmp_path / "s"), *TINY]
+    assert cli_main(argv) == 130
+    err = capsys.readouterr().err
+    assert "interrupted: complete runs are kept in" in err and "--resume" not in err
+    assert err.strip().endswith("continue with: rllg " + " ".join(argv[:]))
+
+
+_SLEEPY_SWEEP = """
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # a background job inherits SIGINT ignored
+import bench_agents  # registers BenchToy/CostEvery5-v0
+from rllg_envs.baselines.cli import main
+sys.exit(main(["bench", "--agent", "bench_agents:Sleepy", "--task", "BenchToy/CostEvery5-v0", "--seeds", "0-3",
+               "--epochs", "50", "--steps-per-epoch", "40", "--eval-episodes", "1", "--start-steps", "0",
+               "--no-compile", "--workers", "2", "--out", sys.argv[1]]))
+"""
+
+
+def test_ctrl_c_stops_a_local_sweep_at_once(tmp_path):
+    """The driver heard Ctrl-C only when a run ended, then ran every queued run first."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([TESTS, os.environ.get("PYTHONPATH", "")])}
+    sweep = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-c", _SLEEPY_SWEEP, str(sweep)], env=env, cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        while len(list(sweep.glob("*/*/seed*/metrics.csv"))) < 2 and time.time() < deadline:
+            time.sleep(0.5)  # both workers are training
+        assert len(list(sweep.glob("*/*/seed*/metrics.csv"))) == 2
+        time.sleep(2.0)
+        os.kill(proc.pid, signal.SIGINT)  # the driver only, as `kill -INT`: it must stop its workers
+        stopped = time.time()
+        out, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("the sweep did not stop within 30 s of Ctrl-C")
+    assert proc.returncode == 130 and time.time() - stopped < 15, err
+    assert "interrupted: complete runs are kept in" in err and "continue with: rllg bench" in err
+    assert len(list(sweep.glob("*/*/seed*/metrics.csv"))) == 2  # the queued runs did not start
+    assert not list(sweep.rglob("summary.json"))
