@@ -148,9 +148,8 @@ class TrainConfig:
             raise ValueError(f"unknown agent {self.agent!r}; choose from {sorted(AGENT_NAMES)}")
         check_value_types(self)
         check_env_id(self.env)
-        scheduled = {"pig", "pag", "rg"}
-        if self.beta is not None and self.agent not in scheduled:
-            raise ValueError(f"--beta does not apply to agent {self.agent} (only to {sorted(scheduled)})")
+        if self.beta is not None and self.agent not in SCHEDULED_AGENTS:
+            raise ValueError(f"--beta does not apply to agent {self.agent} (only to {sorted(SCHEDULED_AGENTS)})")
         if self.phi is not None and self.agent != "pag":
             raise ValueError(f"--phi does not apply to agent {self.agent} (only to pag)")
         for name, agent in AGENT_ONLY.items():

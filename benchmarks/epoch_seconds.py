@@ -9,7 +9,7 @@ seeds; with ``--runs-on``, of the runs that the directory's ``machines.json`` li
 machine whose name contains it), its ``train_seconds`` and its epochs; per task and agent,
 the runs' summed seconds over their summed epochs (every configuration and seed).  A cost
 is a sum, so the mean it is: the first epoch's compile and the slow epochs count (a median
-per run, then over runs, as before, came out 14 % below what the same runs took).  The
+per run, then over runs, as before, came out 12 % below what the same runs took).  The
 runs ran two at a time on a 2-core VM, so each figure is the wall time of one core, under
 that load.  The JSON's ``source`` says which runs.
 """

@@ -296,7 +296,7 @@ def observation_noise(obs: np.ndarray, action_dim: int, seed: int) -> np.ndarray
     # + 0.0 turns -0.0 into +0.0: observations that compare equal get the same draw.
     seed = int(seed)
     bits = (np.ascontiguousarray(obs, dtype=np.float32) + np.float32(0.0)).view(np.uint32)
-    if bits.ndim == 2 and len(bits) == 1:  # an env step: the same integers in Python, ~10x cheaper than numpy's per-column calls
+    if bits.ndim == 2 and len(bits) == 1:  # an env step: the same integers in Python, cheaper than numpy's per-column calls
         draws = np.array([_row_draws(bits[0].tolist(), action_dim, seed)], dtype=np.uint64)
     else:
         h = np.full(len(bits), _mix64(np.array([seed], dtype=np.uint64) + _GOLDEN)[0], dtype=np.uint64)
