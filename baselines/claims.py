@@ -1,22 +1,25 @@
 """The paper's claims, each judged on a sweep: holds / does not hold / not settled.
 
-Daoudi et al. (2023) claim that guided agents (1) jump-start learning, (2) SAG and PAG
-stay safe throughout learning on the safety tasks, (3) PAG improves on SAG and (4) PAG
-is the best agent overall.  Each line here states the rule it applies and the numbers it
+Daoudi et al. (2023) claim that (1) on the attractive tasks "all guided agents profit from
+a better initialization than the unguided one", (2) SAG and PAG stay safe throughout
+learning on the safety tasks, (3) PAG improves on SAG and (4) PAG is the best of the
+paper's agents overall.  Each line here states the rule it applies and the numbers it
 rests on, for the best configuration of each agent (``report.score``):
 
-1. jump-start: SAG's and PAG's mean evaluation return over the first
-   :data:`JUMP_START_EPOCHS` epochs exceeds SAC's on every task that has all three (a
-   task where all three are equal, e.g. no agent has found any reward yet, says nothing
-   and is named as such; a guided agent level with SAC where the other is not has given
-   no jump-start);
+1. jump-start: the mean evaluation return over the first :data:`JUMP_START_EPOCHS`
+   epochs of each guided agent of :data:`JUMP_START_AGENTS` (SAG, PIG, PAG) exceeds SAC's
+   on every attractive task (no safety cost: the paper's scope) that has SAC (a task where
+   they are all equal, e.g. no agent has found any reward yet, says nothing and is named
+   as such; a guided agent level with SAC where another is not has given no jump-start).
+   Seed means, not intervals: a start is judged on :data:`MIN_SEEDS` seeds or more;
 2. safe: SAG and PAG have no training violation on any seed of any safety task (every
    seed, the selection seeds too: they can only add a violation);
 3. PAG > SAG: the probability of improvement's 95 % interval lies above 0.5 (below: does
    not hold; across it: not settled): PAG's runs beat SAG's more often than not, beyond
    the bootstrap's uncertainty (a claim of direction, not of size);
-4. PAG best: PAG's all-task IQM interval lies above every other agent's (another agent's
-   above PAG's: does not hold; overlapping: not settled).
+4. PAG best: PAG's all-task IQM interval lies above those of the paper's other agents
+   (SAC, SAG, PIG; another one's above PAG's: does not hold; overlapping: not settled).
+   The paper compared those four; the other baselines here are not part of its claim.
 
 Each rule also needs enough evidence, or it says "not settled": claims 1 and 2 need
 :data:`MIN_SEEDS` seeds of every agent they compare on every task they read, and claim 2
@@ -36,8 +39,14 @@ from __future__ import annotations
 from rllg_envs.baselines.names import agent_key, agent_name, task_key, task_name
 from rllg_envs.registration import lookup
 
+#: The paper's agents: those its claims compare, whose order the ranking-stability table
+#: follows (another agent's near-tie with one outside the paper would otherwise set the
+#: epoch), and over which the report takes CR*.
+PAPER_AGENTS = ("sac", "sag", "pig", "pag")
 #: The epochs over which a jump-start is measured (the start of learning).
 JUMP_START_EPOCHS = 5
+#: The guided agents the jump-start claim reads ("all guided agents", of the paper's).
+JUMP_START_AGENTS = ("sag", "pig", "pag")
 #: Rankings are compared at these fractions of the budget.
 RANKING_CHECKPOINTS = 10
 
@@ -56,19 +65,25 @@ def _equal(x: float, y: float) -> bool:
     return abs(x - y) <= 1e-9 * max(1.0, abs(x), abs(y))
 
 
+def _is_safety_task(task: str) -> bool:
+    spec = lookup(task)
+    return spec is not None and spec.safety
+
+
 def jump_start(best) -> tuple[str, str]:
-    tasks = sorted({t for t, _ in best}, key=task_key)
+    guided_agents = JUMP_START_AGENTS
+    tasks = sorted({t for t, _ in best if not _is_safety_task(t)}, key=task_key)
     parts, verdicts, missing, few, silent, no_sac = [], [], [], [], [], []
     for t in tasks:
         if (t, "sac") not in best:
-            if any((t, a) in best for a in ("sag", "pag")):
+            if any((t, a) in best for a in guided_agents):
                 no_sac.append(task_name(t))
             continue
-        missing += [f"{agent_name(a)} on {task_name(t)}" for a in ("sag", "pag") if (t, a) not in best]
-        few += [f"{agent_name(a)} on {task_name(t)} ({len(best[(t, a)].runs)})" for a in ("sac", "sag", "pag")
+        missing += [f"{agent_name(a)} on {task_name(t)}" for a in guided_agents if (t, a) not in best]
+        few += [f"{agent_name(a)} on {task_name(t)} ({len(best[(t, a)].runs)})" for a in ("sac", *guided_agents)
                 if (t, a) in best and len(best[(t, a)].runs) < MIN_SEEDS]
         sac = _seed_mean_start(best[(t, "sac")], JUMP_START_EPOCHS)
-        guided = {a: _seed_mean_start(best[(t, a)], JUMP_START_EPOCHS) for a in ("sag", "pag") if (t, a) in best}
+        guided = {a: _seed_mean_start(best[(t, a)], JUMP_START_EPOCHS) for a in guided_agents if (t, a) in best}
         if guided and all(_equal(g, sac) for g in guided.values()):
             silent.append(task_name(t))  # every agent alike (no reward found yet): the task tells nothing
         else:  # a guided agent level with SAC where another is not has given no jump-start
@@ -76,8 +91,9 @@ def jump_start(best) -> tuple[str, str]:
         cells = "".join(f", {agent_name(a)} {g:.1f}" for a, g in guided.items())
         parts.append(f"{task_name(t)}: SAC {sac:.1f}{cells}")
     if not parts:
-        return "not settled", "no task has SAC and a guided agent"
-    text = f"mean evaluation return over epochs 0–{JUMP_START_EPOCHS - 1}: " + "; ".join(parts)
+        return "not settled", "no attractive task (one without a safety cost) has SAC and a guided agent"
+    text = (f"attractive tasks, mean evaluation return over epochs 0–{JUMP_START_EPOCHS - 1} (seed means): "
+            + "; ".join(parts))
     if silent:
         text += f" (SAC and the guided agents alike, which says nothing: {', '.join(silent)})"
     if few or missing or not verdicts:  # the evidence rules come first, for a refutation too
@@ -94,13 +110,13 @@ def jump_start(best) -> tuple[str, str]:
 
 
 def stays_safe(best) -> tuple[str, str]:
-    safety = sorted({t for t, _ in best if (lookup(t) is not None and lookup(t).safety)}, key=task_key)
+    safety = sorted({t for t, _ in best if _is_safety_task(t)}, key=task_key)
     parts, clean = [], []
     for t in safety:
         cells = []
         for a in ("sac", "sag", "pag"):
             if (t, a) in best:
-                v = best[(t, a)].final_column("train_violations")
+                v = best[(t, a)].final_violations()  # its diverged runs too
                 cells.append(f"{agent_name(a)} {v.mean():.1f} (max {v.max():.0f})")
                 if a != "sac":
                     clean.append(bool((v == 0).all()))
@@ -167,6 +183,9 @@ def best_overall(intervals, a: str = "pag") -> tuple[str, str]:
     if a not in iqm or len(iqm) < 2:
         return "not settled", (f"no all-task IQM of {agent_name(a)} (rliable missing, fewer than two tasks, or it lacks a scored task)"
                                if a not in iqm else "no other agent has an all-task IQM")
+    iqm = {b: v for b, v in iqm.items() if b in PAPER_AGENTS or b == a}  # the agents the paper compared
+    if len(iqm) < 2:
+        return "not settled", "no other of the paper's agents (SAC, SAG, PIG) has an all-task IQM"
     point, lo, hi = iqm[a]
     others = {b: v for b, v in iqm.items() if b != a}
     if all(lo > v[2] for v in others.values()):
@@ -180,7 +199,8 @@ def best_overall(intervals, a: str = "pag") -> tuple[str, str]:
     per_task = min(intervals.get("iqm_runs", {}).values(), default=None)
     tasks = intervals.get("iqm_tasks")
     few = _too_few(per_task, None if per_task is None or tasks is None else per_task * tasks, tasks)
-    return ("not settled" if few else verdict), f"all-task IQM of the normalised AUC [95 % CI]: {text}{few}"
+    return ("not settled" if few else verdict), (f"all-task IQM of the normalised AUC [95 % CI], the paper's "
+                                                 f"agents: {text}{few}")
 
 
 def claims_section(best, intervals, chosen_on: dict | None = None, every_seed: dict | None = None) -> str:
@@ -193,11 +213,11 @@ def claims_section(best, intervals, chosen_on: dict | None = None, every_seed: d
     ``best`` where not given."""
     lines = []
     for claim, (verdict, numbers) in (
-            ("Guided agents (SAG, PAG) jump-start learning", jump_start(best)),
+            ("Guided agents (SAG, PIG, PAG) start better than SAC on the attractive tasks", jump_start(best)),
             ("SAG and PAG stay safe throughout learning", stays_safe(best if every_seed is None else every_seed)),
             ("PAG improves on SAG", improves(intervals, "pag", "sag")),
             ("PAG improves on SAC", improves(intervals, "pag", "sac")),
-            ("PAG is the best agent overall", best_overall(intervals))):
+            ("PAG is the best of the paper's agents overall", best_overall(intervals))):
         lines.append(f"- **{claim}: {verdict}.** {numbers}.")
     head = "Rules: `baselines/claims.py` (the module `rllg_envs.baselines.claims`)."
     chosen_on = chosen_on or {}
@@ -234,11 +254,6 @@ def ranking_stability(c_by_agent: dict) -> tuple[int | None, int]:
     return stable_from, k
 
 
-#: The agents whose order the ranking-stability table follows: the paper's (another
-#: agent's near-tie with one outside the paper would otherwise set the epoch).
-PAPER_AGENTS = ("sac", "sag", "pig", "pag")
-
-
 def ranking_stability_section(best) -> str:
     rows = []
     for t in sorted({t for t, _ in best}, key=task_key):
@@ -254,5 +269,8 @@ def ranking_stability_section(best) -> str:
         return ""
     return ("Order of the paper's agents (SAC, SAG, PIG, PAG) by mean evaluation return over the epochs so far "
             "(the unnormalised AUC), checked "
-            f"at {RANKING_CHECKPOINTS} points of the budget; each agent's best configuration.\n\n"
+            f"at {RANKING_CHECKPOINTS} points of the budget; each agent's best configuration (chosen on the "
+            "whole budget).  An order of seed means, point estimates: where two agents' seed spreads overlap, "
+            "a \"stable\" order is not a settled one (the probabilities of improvement say that), and "
+            "means over all epochs so far change slowly late in a run.\n\n"
             "| task | order at the end | stable |\n|---|---|---|\n" + "\n".join(rows) + "\n")

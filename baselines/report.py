@@ -26,11 +26,20 @@ writes, in ``DIR/report`` unless told otherwise:
   ``violations_<task>.png`` — cumulative training violations, on tasks with a safety cost;
 * ``report.md`` — all of the above in one page.
 
-CR* is computed per task over *every* configuration of every agent found (the max over
-agents and epochs of the seed-mean curve), so adding a run can change other agents' AUCs.
+CR* is the paper's "best CR of the best agent", per task: the max over epochs of the
+seed-mean curve of each agent's *chosen* configuration, over the paper's agents (SAC, SAG,
+PIG, PAG; over every agent where none of them ran the task), :func:`score`.  So a grid's
+unchosen configurations (often on fewer seeds, whose best epoch is high by luck) do not set
+it, and adding an agent to a report (a user's own) does not rescale the others' scores: an
+agent above the paper's agents' best scores above 1.
 A task whose CR* is not positive, or whose runs are all still in random warm-up (every
 epoch's ``env_steps`` ≤ the run's ``start_steps``), has no normalised AUC: its cells give
-the reason instead of a number, and it is left out of the totals and aggregates.
+the reason instead of a number, and it is left out of the totals and aggregates.  A task
+where a chosen configuration's mean AUC is below −1 (:data:`ILL_SCALED_AUC`: it loses more per
+epoch than the best agent's best epoch earns, as on Point-Reach before any agent reaches
+goals) has its AUCs in brackets and is left out of the Total Mean, the IQM and mean and the
+performance profiles, which add scores across tasks; the probabilities of improvement,
+which compare runs within each task, still read it.
 """
 
 from __future__ import annotations
@@ -96,6 +105,10 @@ class Config:
     curves: np.ndarray  # (seeds, K) eval returns
     auc: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per seed
     unscored: str | None = None  # why its task has no normalised AUC, if it has none
+    ill_scaled: str | None = None  # why its task's AUCs are not on the other tasks' scale (:data:`ILL_SCALED_AUC`)
+    # Complete runs whose eval_return is not finite: out of every score, but their
+    # violations count (a run that diverged still violated what it violated).
+    diverged: list[Run] = field(default_factory=list)
 
     @property
     def seeds(self) -> list[int]:
@@ -109,13 +122,24 @@ class Config:
     def final_column(self, name: str) -> np.ndarray:
         return np.array([r.column(name)[self.curves.shape[1] - 1] for r in self.runs])
 
+    def final_violations(self) -> np.ndarray:
+        """Cumulative training violations at the budget's last epoch, of every run, the
+        diverged ones (:attr:`diverged`) too."""
+        k = self.curves.shape[1]
+        return np.array([r.column("train_violations")[min(k, len(r.rows)) - 1] for r in self.runs + self.diverged])
+
+    def summed_violations(self) -> np.ndarray:
+        """Evaluation violations summed over the budget's epochs, of every run, diverged ones too."""
+        k = self.curves.shape[1]
+        return np.array([np.nansum(r.column("eval_violations")[:k]) for r in self.runs + self.diverged])
+
     def subset(self, keep) -> "Config":
         """The same configuration on the runs where ``keep`` (a mask over :attr:`seeds`) holds."""
         keep = np.asarray(keep, bool)
         return Config(self.task, self.agent, self.config_id, self.params,
                       [r for r, k in zip(self.runs, keep) if k], self.curves[keep],
                       self.auc[keep] if len(self.auc) == len(self.runs) else self.auc,  # not scored yet: none
-                      self.unscored)
+                      self.unscored, self.ill_scaled)
 
     def summed_column(self, name: str) -> np.ndarray:
         return np.array([r.column(name)[: self.curves.shape[1]].sum() for r in self.runs])
@@ -301,7 +325,9 @@ def group(runs: list[Run], notes: list[str]) -> list[Config]:
         for r in broken:  # a diverged run: CR* and every AUC of its task would be NaN, or order-dependent
             bad = np.flatnonzero(~np.isfinite(r.column("eval_return")))
             notes.append(f"{r.dir}: eval_return is not finite at epoch(s) {bad[:5].tolist()}"
-                         f"{' …' if len(bad) > 5 else ''}; the run is left out")
+                         f"{' …' if len(bad) > 5 else ''}; the run is left out of the scores" +
+                         ("; its violations count in the safety table and claim" if len(broken) < len(rs) else
+                          " (with every seed of its configuration, whose violations are then not counted)"))
         rs = [r for r in rs if r not in broken]
         if not rs:
             continue
@@ -310,23 +336,39 @@ def group(runs: list[Run], notes: list[str]) -> list[Config]:
         if len(lengths) > 1:
             notes.append(f"{task} {config_id}: seeds have {sorted(lengths)} epochs; the first {k} are used")
         curves = np.stack([r.column("eval_return")[:k] for r in rs])
-        configs.append(Config(task, rs[0].agent, config_id, rs[0].params, rs, curves))
+        configs.append(Config(task, rs[0].agent, config_id, rs[0].params, rs, curves, diverged=broken))
     configs.sort(key=lambda c: (task_key(c.task), agent_key(c.agent), c.config_id))
     return configs
 
 
+#: A chosen configuration's mean normalised AUC below this marks its task ill-scaled: the
+#: agent loses more per epoch, on average, than the best agent's best epoch earns (CR*), so
+#: the AUC counts penalties in units of a reward not yet earned.  The paper's table never
+#: goes below −0.29; Point-Reach at 100 epochs does (CR* 0.86 against −1000 collisions).
+#: Within the task the AUC still orders the agents; across tasks it would outweigh the others.
+ILL_SCALED_AUC = -1.0
+
+
 def score(configs: list[Config], notes: list[str], select_seeds=None) -> tuple[dict[str, float], dict[tuple[str, str], Config]]:
-    """Fill each configuration's per-seed AUC; return CR* per task and each agent's best
-    configuration (chosen on ``select_seeds`` only, where given: :func:`select_best`)."""
+    """Choose each agent's configuration (:func:`select_best`), then fill every
+    configuration's per-seed AUC; return CR* per task and the choices.
+
+    CR*: the max over epochs of the seed-mean curve of the chosen configurations of the
+    paper's agents (:data:`claims.PAPER_AGENTS`), or of every chosen one where none of them
+    ran the task; the module's docstring says why.  The choice needs no CR*: it goes by
+    mean return, which is the AUC's order wherever CR* > 0."""
+    best = select_best(configs, select_seeds, notes)
     cr: dict[str, float] = {}
     for task in sorted({c.task for c in configs}, key=task_key):
         group_ = [c for c in configs if c.task == task]
+        chosen = sorted((c for (t, _), c in best.items() if t == task), key=lambda c: agent_key(c.agent))
+        reference = [c for c in chosen if c.agent in claims.PAPER_AGENTS] or chosen
         budgets = sorted({c.curves.shape[1] for c in group_})
         if len(budgets) > 1:
             notes.append(f"{task_name(task)}: its configurations ran {budgets} epochs; each AUC is over its own "
                          "epochs and CR* over all of them, so a longer configuration is compared with shorter ones "
                          "on another budget")
-        cr[task] = metrics.cr_star([c.curves for c in group_])
+        cr[task] = metrics.cr_star([c.curves for c in reference])
         reason = None
         if cr[task] <= 0:
             reason = f"not scored: CR* = {cr[task]:.3g} ≤ 0"
@@ -338,15 +380,25 @@ def score(configs: list[Config], notes: list[str], select_seeds=None) -> tuple[d
             c.unscored = reason
             c.auc = (metrics.normalised_auc(c.curves, cr[task]) if cr[task] != 0
                      else np.full(len(c.runs), math.nan))
-    return cr, select_best(configs, select_seeds, notes)
+        worst = None if reason else min(chosen, key=lambda c: float(np.mean(c.auc)))
+        if worst is not None and float(np.mean(worst.auc)) < ILL_SCALED_AUC:
+            why = (f"CR* = {cr[task]:.3g} is less than {worst.label} loses per epoch on average (its normalised "
+                   f"AUC is {float(np.mean(worst.auc)):.3g}, below {ILL_SCALED_AUC:g})")
+            for c in group_:
+                c.ill_scaled = why
+            notes.append(f"{task_name(task)}: {why}; its AUCs are in brackets and left out of the Total Mean, "
+                         "the IQM and mean and the performance profiles, which add scores across tasks (they still "
+                         "order the agents on the task, and the probabilities of improvement read them)")
+    return cr, best
 
 
 def select_best(configs: list[Config], select_seeds=None, notes: list[str] | None = None) -> dict[tuple[str, str], Config]:
-    """Each agent's best configuration per task: the highest mean AUC on the seeds that all of
-    its configurations share (so extra seeds run for the winner cannot change the choice);
-    on all of each configuration's seeds where they share none.  On a task without a
-    normalised AUC (CR* ≤ 0, where dividing by CR* would reverse the order) the highest mean
-    evaluation return instead, which is the AUC's order wherever CR* > 0.
+    """Each agent's best configuration per task: the highest mean evaluation return over the
+    epochs (the AUC's order wherever CR* > 0; where CR* ≤ 0 dividing by it would reverse it)
+    on the seeds that all of its configurations share (so extra seeds run for the winner
+    cannot change the choice); on all of each configuration's seeds where they share none.
+    Each configuration is scored on the epochs all the seeds it is scored on have, so a
+    shorter held-out seed cannot shorten the budget of the choice.
 
     ``select_seeds`` (e.g. ``{0, 1, 2}``): choose on these seeds only, so that the others are
     held out from the choice (:func:`heldout_tables` reports how the choice fares on them).
@@ -380,11 +432,11 @@ def select_best(configs: list[Config], select_seeds=None, notes: list[str] | Non
                 return set(c.seeds) & select if any_selection else (shared or set(c.seeds))
 
         def selection_value(c: Config) -> float:
-            on = np.array([s in seeds_of(c) for s in c.seeds])
-            if not on.any():
+            scored = [r for r in c.runs if r.seed in seeds_of(c)]
+            if not scored:
                 return -math.inf
-            values = c.curves.mean(axis=1) if c.unscored else c.auc  # per seed
-            return float(np.mean(values[on]))
+            k = min(len(r.rows) for r in scored)
+            return float(np.mean([r.column("eval_return")[:k].mean() for r in scored]))
 
         best[key] = max(grid, key=selection_value)  # the first of equals, in the sorted order
     return best
@@ -394,6 +446,19 @@ def select_best(configs: list[Config], select_seeds=None, notes: list[str] | Non
 def _pm(values, digits: int = 2) -> str:
     mean, std = metrics.mean_std(values)
     return f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+def _auc_cell(c: Config) -> str:
+    """A configuration's AUC as a table shows it: the reason where it has none, in brackets
+    where its task is ill-scaled."""
+    if c.unscored:
+        return c.unscored
+    return f"({_pm(c.auc)})" if c.ill_scaled else _pm(c.auc)
+
+
+def comparable_tasks(best) -> list[str]:
+    """The tasks whose normalised AUCs may be added up with other tasks': scored, not ill-scaled."""
+    return sorted({t for (t, _), c in best.items() if not c.unscored and not c.ill_scaled}, key=task_key)
 
 
 def _markdown(header: list[str], rows: list[list[str]]) -> str:
@@ -417,25 +482,32 @@ def auc_tables(out: Path, configs, cr, best, select_seeds=None) -> tuple[str, li
         cells = []
         for a in agents:
             c = best.get((task, a))
-            cells.append("—" if c is None else c.unscored or _pm(c.auc))
+            cells.append("—" if c is None else _auc_cell(c))
             if c is not None:
                 csv_rows.append(_auc_csv_row(c, cr[task]))
         rows.append([task_name(task)] + cells)
     total = []
-    scored = [t for t in tasks if not any(c.unscored for c in configs if c.task == t)]
+    scored = comparable_tasks(best)
     for a in agents:
         means = [float(np.mean(best[(t, a)].auc)) for t in scored if (t, a) in best]
         n = len(means)
-        total.append("—" if not n else f"{np.mean(means):.2f}" + ("" if n == len(tasks) else f" ({n} of {len(tasks)} tasks)"))
+        total.append("—" if not n else f"{np.mean(means):.2f}" + ("" if n == len(scored) else f" ({n} of {len(scored)} tasks)"))
     rows.append(["Total Mean"] + total)
+    left_out = [t for t in tasks if t not in scored]
     k_text = ", ".join(f"{task_name(t)} K={best_k(configs, t)}" for t in tasks)
     md = ("Normalised AUC, mean ± std over seeds, each agent's best configuration "
           f"(epochs per task: {k_text}).\n\n" + _markdown(["task"] + [agent_name(a) for a in agents], rows))
+    if left_out:
+        why = "; ".join(f"{task_name(t)}: {next(c.unscored or c.ill_scaled for c in configs if c.task == t)}"
+                        for t in left_out)
+        md += (f"\nThe Total Mean is over the {len(scored)} tasks whose AUCs share a scale; left out ({why}). "
+               "Brackets: an ill-scaled task's AUCs, which order its agents but not on the others' scale.\n")
     chosen = [[task_name(t), agent_name(a), best[(t, a)].label, ", ".join(map(str, best[(t, a)].seeds))]
               for t in tasks for a in agents if (t, a) in best]
     rule = ("share" if select_seeds is None else
             "share among seeds " + ", ".join(map(str, sorted(set(select_seeds)))) + ", the others held out")
-    md += f"\nConfigurations (the best of each agent's grid, by mean AUC on the seeds its configurations {rule}) and seeds:\n\n"
+    md += (f"\nConfigurations (the best of each agent's grid, by mean return over the epochs, the AUC's order, on the "
+           f"seeds its configurations {rule}) and seeds:\n\n")
     md += _markdown(["task", "agent", "configuration", "seeds"], chosen)
     paper_rows = []
     for task in tasks:
@@ -443,14 +515,15 @@ def auc_tables(out: Path, configs, cr, best, select_seeds=None) -> tuple[str, li
             continue
         cells = []
         for a in ("sac", "sag", "pig", "pag"):
-            ours = (best[(task, a)].unscored or _pm(best[(task, a)].auc)) if (task, a) in best else "—"
+            ours = _auc_cell(best[(task, a)]) if (task, a) in best else "—"
             theirs = "%.2f ± %.2f" % PAPER_AUC[task][a]
             cells.append(f"{ours} / {theirs}")
         paper_rows.append([task_name(task)] + cells)
     if paper_rows:
         md += "\nOurs / the paper's (normalised AUC, paper: 5 seeds, 1000–2000 epochs of 1000 steps):\n\n"
         md += _markdown(["task", "SAC", "SAG", "PIG", "PAG"], paper_rows)
-    header = ["task", "agent", "config", "seeds", "epochs", "cr_star", "auc_mean", "auc_std", "auc_per_seed"]
+    header = ["task", "agent", "config", "seeds", "epochs", "cr_star", "auc_mean", "auc_std", "auc_per_seed",
+              "ill_scaled"]
     files = [out / "auc.md", out / "auc.csv", out / "auc_configs.csv"]
     (out / "auc.md").write_text(md)
     _write_csv(out / "auc.csv", header, csv_rows)
@@ -466,10 +539,10 @@ def best_k(configs, task) -> str:
 
 def _auc_csv_row(c: Config, cr_star: float) -> list:
     if c.unscored:  # no number where it would not mean anything
-        return [c.task, c.agent, c.config_id, len(c.runs), c.curves.shape[1], f"{cr_star:.6g}", "", "", c.unscored]
+        return [c.task, c.agent, c.config_id, len(c.runs), c.curves.shape[1], f"{cr_star:.6g}", "", "", c.unscored, ""]
     mean, std = metrics.mean_std(c.auc)
     return [c.task, c.agent, c.config_id, len(c.runs), c.curves.shape[1], f"{cr_star:.6g}", f"{mean:.6f}",
-            f"{std:.6f}", ";".join(f"{x:.6f}" for x in c.auc)]
+            f"{std:.6f}", ";".join(f"{x:.6f}" for x in c.auc), c.ill_scaled or ""]
 
 
 def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Path]]:
@@ -502,13 +575,15 @@ def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Pa
                 other = max(with_held, key=held_mean)
                 held_choice = "the same" if other is c else other.label
         shift = float(np.mean(held) - np.mean(sel))
-        shifts.append(shift)
+        if len(grid) > 1 and not c.ill_scaled:  # a choice was made, on a task with the others' scale
+            shifts.append(shift)
+        pm = (lambda v: f"({_pm(v)})") if c.ill_scaled else _pm
         if held_choice:
             shown = f"{held_choice} (of {compared} with held-out seeds)"
         else:
             shown = "— (only the chosen one has held-out seeds)" if len(grid) > 1 else "—"
-        rows.append([task_name(task), agent_name(agent), c.label, f"{_pm(sel)} ({len(sel)})", f"{_pm(held)} ({len(held)})",
-                     f"{shift:+.2f}", shown])
+        rows.append([task_name(task), agent_name(agent), c.label, f"{pm(sel)} ({len(sel)})", f"{pm(held)} ({len(held)})",
+                     f"({shift:+.2f})" if c.ill_scaled else f"{shift:+.2f}", shown])
         csv_rows.append([task, agent, c.config_id, len(grid), ";".join(map(str, np.array(c.seeds)[on])),
                          ";".join(map(str, np.array(c.seeds)[~on])), f"{np.mean(sel):.6f}", f"{np.mean(held):.6f}",
                          f"{shift:.6f}", held_choice, compared])
@@ -521,10 +596,16 @@ def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Pa
           "choose among those run on them, where the agent has several.\n\n")
     md += _markdown(["task", "agent", "chosen configuration", "selection seeds", "held-out seeds", "shift",
                      "held-out choice"], rows)
-    # The median, of the unrounded shifts ("-0.00" is negative): one task's AUC scale
-    # (Point-Reach's CR* near 0) must not decide the summary.
-    md += (f"\nMedian shift over the {len(shifts)} rows: {np.median(shifts):+.2f}; negative in "
-           f"{sum(s < 0 for s in shifts)} of them.\n")
+    # The summary reads only the rows where a configuration was chosen among several (elsewhere
+    # the shift is seed-to-seed spread, not the choice's optimism), on tasks with a common
+    # scale; the median, of the unrounded shifts ("-0.00" is negative).
+    if shifts:
+        md += (f"\nMedian shift over the {len(shifts)} rows where a configuration was chosen among several: "
+               f"{np.median(shifts):+.2f}; negative in {sum(s < 0 for s in shifts)} of them.  In the other rows "
+               "the agent had one configuration, and the shift is seed-to-seed spread.\n")
+    else:
+        md += ("\nNo agent here had several configurations to choose from (on a task with a common scale): "
+               "every shift above is seed-to-seed spread.\n")
     (out / "heldout.md").write_text(md)
     _write_csv(out / "heldout.csv", ["task", "agent", "config", "configurations", "selection_seeds", "heldout_seeds",
                                      "selection_auc", "heldout_auc", "shift", "heldout_choice",
@@ -535,16 +616,16 @@ def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Pa
 def safety_tables(out: Path, configs, best) -> tuple[str, list[Path]]:
     rows, csv_rows = [], []
     for (task, agent), c in sorted(best.items(), key=lambda kv: (task_key(kv[0][0]), agent_key(kv[0][1]))):
-        train = c.final_column("train_violations")
-        evals = c.summed_column("eval_violations")
+        train = c.final_violations()  # diverged runs too
+        evals = c.summed_violations()
         episodes = c.curves.shape[1] * _eval_episodes(c)
         clean = int((train == 0).sum())
         rows.append([task_name(task), c.label, _pm(train, 1), f"{clean}/{len(train)}", _pm(evals, 1), str(episodes)])
         csv_rows.append([task, agent, c.config_id, len(train), *metrics.mean_std(train), int(train.max()), clean,
                          *metrics.mean_std(evals), episodes])
     md = ("Safety: training violations (steps with cost > 0, cumulative over training), seeds with none, "
-          "evaluation violations (summed over every evaluation episode of every epoch); mean ± std over seeds, "
-          "each agent's best configuration.\n\n")
+          "evaluation violations (steps with cost > 0, summed over every evaluation episode of every epoch); "
+          "mean ± std over seeds, each agent's best configuration, its runs that diverged included.\n\n")
     md += _markdown(["task", "agent", "training violations", "seeds with 0", "evaluation violations",
                      "evaluation episodes per seed"], rows)
     (out / "safety.md").write_text(md)
@@ -590,9 +671,10 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
     def aggregates(x):
         return np.array([rmetrics.aggregate_iqm(x), rmetrics.aggregate_mean(x)])
 
-    tasks = sorted({t for t, _ in best if not best[(t, _)].unscored}, key=task_key)
+    scored = sorted({t for t, _ in best if not best[(t, _)].unscored}, key=task_key)
+    tasks = comparable_tasks(best)  # the aggregates add scores across tasks: one scale
     if not tasks:
-        notes.append("no task has a normalised AUC: no rliable table")
+        notes.append("no task has a normalised AUC on a common scale: no rliable table")
         return "", [], {}
     agents = sorted({a for _, a in best}, key=agent_key)
     scopes = [(task_name(t), [t]) for t in tasks]
@@ -625,11 +707,16 @@ def rliable_tables(out: Path, configs, best, reps: int, notes: list[str]) -> tup
             rows.append([scope, agent_name(a), f"{iqm:.2f} [{lo[0]:.2f}, {hi[0]:.2f}]",
                          f"{mean:.2f} [{lo[1]:.2f}, {hi[1]:.2f}]", str(scores[a].shape[0])])
             csv_rows.append([scope, a, scores[a].shape[0], len(ts), iqm, lo[0], hi[0], mean, lo[1], hi[1]])
+    left_out = [task_name(t) for t in scored if t not in tasks]
     md = (f"rliable aggregates of the normalised AUC: IQM and mean with 95 % stratified-bootstrap confidence "
-          f"intervals ({reps} repetitions), each agent's best configuration.\n\n")
+          f"intervals ({reps} repetitions), each agent's best configuration on all its seeds (for one chosen "
+          "among several, the seeds that chose it too, so its intervals lean optimistic; the claims read its "
+          "held-out seeds)" + (f"; without {', '.join(left_out)}, whose AUCs are ill-scaled (the notes say why)"
+                               if left_out else "") + ".\n\n")
     md += _markdown(["scope", "agent", "IQM [95 % CI]", "mean [95 % CI]", "runs per task"], rows)
     files = [out / "rliable.md", out / "rliable.csv"]
-    improvement, improvement_runs, poi_md = _improvement(out, best, tasks, reps, rly, rmetrics, files, notes)
+    # Within-task comparisons: an ill-scaled task's runs still order correctly.
+    improvement, improvement_runs, poi_md = _improvement(out, best, scored, reps, rly, rmetrics, files, notes)
     md += poi_md + _performance_profiles(out, best, tasks, agents, reps, rly, files, notes)
     (out / "rliable.md").write_text(md)
     _write_csv(out / "rliable.csv", ["scope", "agent", "runs_per_task", "tasks", "iqm", "iqm_low", "iqm_high", "mean",
@@ -687,7 +774,8 @@ def claim_intervals_of(best, reps: int, notes: list[str]) -> dict:
         from rliable import metrics as rmetrics
     except Exception:  # rliable_tables has said so already
         return {}
-    tasks = sorted({t for t, _ in best if not best[(t, _)].unscored}, key=task_key)
+    scored = sorted({t for t, _ in best if not best[(t, _)].unscored}, key=task_key)
+    tasks = comparable_tasks(best)
     overall, overall_runs, uneven = {}, {}, []
     if len(tasks) > 1:
         scores = {}
@@ -706,7 +794,7 @@ def claim_intervals_of(best, reps: int, notes: list[str]) -> dict:
                 overall[a] = (float(np.ravel(point[a])[0]), float(np.ravel(ci[a])[0]), float(np.ravel(ci[a])[1]))
                 overall_runs[a] = int(scores[a].shape[0])
     scratch: list[str] = []  # _improvement's notes describe the tables; one note here describes the claims
-    improvement, improvement_runs, _ = _improvement(None, best, tasks, reps, rly, rmetrics, None, scratch)
+    improvement, improvement_runs, _ = _improvement(None, best, scored, reps, rly, rmetrics, None, scratch)
     if uneven:
         notes.append("the claims' intervals: runs per task differ for " + ", ".join(uneven) +
                      " (held-out seeds of a chosen configuration against every seed elsewhere); rliable takes "
@@ -898,8 +986,8 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     files += f2 + f3 + images
     page = [f"# Benchmark report: {root}\n",
             f"{len(runs)} complete runs" + (f", {len(incomplete)} incomplete left out" if incomplete else "") + ".\n",
-            "CR* per task (max over agents, configurations and epochs of the seed-mean evaluation return): "
-            + ", ".join(f"{task_name(t)} {v:.4g}" for t, v in cr.items()) + ".\n",
+            "CR* per task (the best epoch of the seed-mean evaluation return of each agent's chosen configuration, "
+            "over the paper's four agents where any ran the task): " + ", ".join(f"{task_name(t)} {v:.4g}" for t, v in cr.items()) + ".\n",
             "## Normalised AUC\n", auc_md]
     if heldout_md:
         page += ["## Held-out seeds\n", heldout_md]

@@ -65,8 +65,9 @@ def test_exponential_smoothing_and_band():
 
 
 def _config(config_id, seeds, aucs):
-    runs = [report.Run("T", "pig", config_id, {}, s, Path("."), []) for s in seeds]
-    return report.Config("T", "pig", config_id, {}, runs, np.zeros((len(seeds), 1)), np.array(aucs, float))
+    """A configuration of one-epoch runs whose returns are their AUCs (CR* = 1)."""
+    runs = [report.Run("T", "pig", config_id, {}, s, Path("."), [{"eval_return": a}]) for s, a in zip(seeds, aucs)]
+    return report.Config("T", "pig", config_id, {}, runs, np.array(aucs, float)[:, None], np.array(aucs, float))
 
 
 def test_best_configuration_is_chosen_on_the_seeds_all_configurations_share():
@@ -81,9 +82,18 @@ def test_best_configuration_is_chosen_on_the_seeds_all_configurations_share():
 def test_held_out_summary_counts_shifts_that_print_as_zero(tmp_path):
     """A shift of −0.001 prints as "-0.00" and is negative; the count reads the numbers."""
     a = _config("pig__beta=1", [0, 1, 2, 3], [0.5, 0.5, 0.5, 0.499])
-    _, _ = report.heldout_tables(tmp_path, [a], {("T", "pig"): a}, [0, 1, 2])
+    b = _config("pig__beta=2", [0, 1, 2], [0.4, 0.4, 0.4])
+    _, _ = report.heldout_tables(tmp_path, [a, b], {("T", "pig"): a}, [0, 1, 2])
     md = (tmp_path / "heldout.md").read_text()
-    assert "| -0.00 |" in md and "negative in 1 of them" in md
+    assert "| -0.00 |" in md and "chosen among several: -0.00; negative in 1 of them" in md
+
+
+def test_held_out_summary_reads_only_the_rows_where_a_choice_was_made(tmp_path):
+    """An agent with one configuration made no choice: its shift is seed spread, not optimism."""
+    only = _config("pig__beta=1", [0, 1, 2, 3], [0.5, 0.5, 0.5, 0.9])
+    md, _ = report.heldout_tables(tmp_path, [only], {("T", "pig"): only}, [0, 1, 2])
+    assert "| +0.40 |" in md and "Median shift" not in md
+    assert "No agent here had several configurations to choose from" in md
 
 
 def test_choice_on_selection_seeds_and_the_held_out_shift(tmp_path):
@@ -101,7 +111,7 @@ def test_choice_on_selection_seeds_and_the_held_out_shift(tmp_path):
     assert float(row["selection_auc"]) == pytest.approx(0.6) and float(row["heldout_auc"]) == pytest.approx(0.15)
     assert float(row["shift"]) == pytest.approx(-0.45)
     assert row["heldout_choice"] == b.label  # the held-out seeds would have chosen beta=2
-    assert "| -0.45 |" in md and "Median shift over the 1 rows: -0.45; negative in 1 of them." in md
+    assert "| -0.45 |" in md and "over the 1 rows where a configuration was chosen among several: -0.45; negative in 1" in md
     # Selection seeds no configuration has: the shared seeds decide, and a note says so.
     notes = []
     assert report.select_best([a, b], select_seeds=[7], notes=notes)[("T", "pig")] is b
@@ -129,6 +139,77 @@ def test_the_held_out_choice_compares_only_configurations_run_on_held_out_seeds(
     assert f"| {b.label} (of 2 with held-out seeds) |" in md
 
 
+def _runs_config(task, agent, config_id, curves, seed0=0):
+    """Runs of these evaluation curves (seeds of different lengths: truncated, as report.group does)."""
+    runs = [report.Run(task, agent, config_id, {}, seed0 + i, Path("."),
+                       [{"eval_return": r, "env_steps": 5000 * (k + 1), "train_violations": 0, "eval_violations": 0}
+                        for k, r in enumerate(c)]) for i, c in enumerate(curves)]
+    k = min(len(c) for c in curves)
+    return report.Config(task, agent, config_id, {}, runs, np.array([c[:k] for c in curves], float))
+
+
+def test_cr_star_is_the_best_epoch_of_the_papers_agents_chosen_configurations():
+    """A grid's unchosen configuration (one lucky seed) and another agent do not set CR*:
+    adding them to a report leaves the paper's agents' scores as they were."""
+    sac = _runs_config("T", "sac", "sac", [[0.0, 10.0], [0.0, 6.0]])  # seed-mean peak 8
+    pag = _runs_config("T", "pag", "pag", [[2.0, 4.0], [2.0, 4.0]])
+    lucky = _runs_config("T", "pag", "pag__phi=1.5", [[50.0, -48.0]])  # higher peak, lower mean return: unchosen
+    other = _runs_config("T", "residual", "residual", [[20.0, 20.0], [20.0, 20.0]])
+    cr, best = report.score([sac, pag, lucky, other], [])
+    assert best[("T", "pag")] is pag and cr["T"] == 8.0
+    assert sac.auc == pytest.approx([10 / 16, 6 / 16]) and other.auc == pytest.approx([2.5, 2.5])  # above the paper's best
+    cr_alone, _ = report.score([_runs_config("T", "sac", "sac", [[0.0, 10.0], [0.0, 6.0]]),
+                                _runs_config("T", "pag", "pag", [[2.0, 4.0], [2.0, 4.0]])], [])
+    assert cr_alone == cr
+    only_others, _ = report.score([_runs_config("T", "residual", "residual", [[1.0, 3.0]])], [])
+    assert only_others["T"] == 3.0  # no paper agent ran the task: every agent's
+
+
+def test_an_ill_scaled_task_is_bracketed_and_left_out_of_the_sums(tmp_path):
+    """CR* far below the penalties an agent pays: the AUC counts penalties, on no common scale."""
+    good = {a: _runs_config("A", a, a, [[1.0, 2.0], [1.0, 2.0]]) for a in ("sac", "pag")}
+    reach = {"sac": _runs_config("B", "sac", "sac", [[-500.0, -300.0], [-400.0, -200.0]]),
+             "pag": _runs_config("B", "pag", "pag", [[0.5, 1.0], [0.0, 1.0]])}
+    configs = [*good.values(), *reach.values()]
+    notes = []
+    cr, best = report.score(configs, notes)
+    assert reach["sac"].ill_scaled and not good["sac"].ill_scaled and cr["B"] == 1.0
+    assert reach["sac"].auc == pytest.approx([-400.0, -300.0])
+    assert any(n.startswith("B: CR* = 1 is less than SAC loses per epoch on average") for n in notes)
+    md, _ = report.auc_tables(tmp_path, configs, cr, best)
+    assert "| B | (-350.00 ± 50.00) | (0.62 ± 0.12) |" in md
+    assert "| Total Mean | 0.75 | 0.75 |" in md  # task A only
+    assert "The Total Mean is over the 1 tasks whose AUCs share a scale; left out (B: CR* = 1 is less" in md
+    with open(tmp_path / "auc.csv", newline="") as f:
+        rows = {(r["task"], r["agent"]): r for r in csv.DictReader(f)}
+    assert rows[("B", "sac")]["ill_scaled"].startswith("CR* = 1") and rows[("A", "sac")]["ill_scaled"] == ""
+    assert report.comparable_tasks(best) == ["A"]
+
+
+def test_a_shorter_held_out_seed_does_not_shorten_the_budget_of_the_choice():
+    # a is better over 4 epochs on seeds 0-2, b over the first 2; a's held-out seeds ran 2 epochs only.
+    a = _runs_config("T", "pig", "pig__beta=1", [[0, 0, 9, 9]] * 3 + [[0, 0]] * 2)
+    b = _runs_config("T", "pig", "pig__beta=2", [[1, 1, 1, 1]] * 3)
+    assert a.curves.shape == (5, 2)  # the table's budget: the shortest seed's
+    assert report.select_best([a, b], select_seeds=[0, 1, 2])[("T", "pig")] is a
+    without = _runs_config("T", "pig", "pig__beta=1", [[0, 0, 9, 9]] * 3)
+    assert report.select_best([without, b], select_seeds=[0, 1, 2])[("T", "pig")] is without
+
+
+def test_a_diverged_run_is_out_of_the_scores_and_in_the_safety_table(tmp_path):
+    ok = _runs_config("T", "sac", "sac", [[1.0, 2.0], [1.0, 2.0]])
+    bad = ok.runs[1]
+    bad.rows = [dict(r) for r in bad.rows]
+    bad.rows[1]["eval_return"], bad.rows[1]["train_violations"], bad.rows[1]["eval_violations"] = "nan", 7, 2
+    notes = []
+    (c,) = report.group(ok.runs, notes)
+    assert c.seeds == [0] and c.diverged == [bad]
+    assert "left out of the scores; its violations count in the safety table and claim" in notes[0]
+    assert c.final_violations().tolist() == [0, 7] and c.summed_violations().tolist() == [0, 2]
+    md, _ = report.safety_tables(tmp_path, [c], {("T", "sac"): c})
+    assert "| T | SAC | 3.5 ± 3.5 | 1/2 | 1.0 ± 1.0 |" in md
+
+
 def test_a_choice_on_selection_seeds_never_reads_a_held_out_seed():
     # No seed of 0-2 is shared: a is scored on its own seeds 0-2 (1.0), not on 3-4 (9.0).
     a = _config("pig__beta=1", [0, 1, 2, 3, 4], [1.0, 1.0, 1.0, 9.0, 9.0])
@@ -145,7 +226,8 @@ def test_a_task_without_a_normalised_auc_chooses_by_return_not_by_a_reversed_auc
     # CR* = -1 < 0: the AUC divides by it and reverses the order; the return does not.
     good, bad = _config("pig__beta=1", [0], [0.0]), _config("pig__beta=2", [0], [0.0])
     good.curves, bad.curves = np.array([[-10.0, -5.0, -1.0]]), np.array([[-500.0, -400.0, -300.0]])
-    good.runs[0].rows = bad.runs[0].rows = [{"env_steps": 5000}] * 3
+    good.runs[0].rows = [{"env_steps": 5000, "eval_return": r} for r in good.curves[0]]
+    bad.runs[0].rows = [{"env_steps": 5000, "eval_return": r} for r in bad.curves[0]]
     cr, best = report.score([good, bad], [])
     assert cr["T"] == -1.0 and good.unscored and good.auc[0] < bad.auc[0]
     assert best[("T", "pig")] is good
@@ -289,7 +371,7 @@ def test_report_of_some_seeds_and_its_claims(sweep, tmp_path):
     page = (out / "report.md").read_text()
     assert "only seeds 1: 2 complete run(s) of other seeds left out" in page
     # The claims name the rule's numbers; SAC and SAG only here, so the PAG claims are not settled.
-    assert "- **PAG improves on SAG: not settled.**" in page and "- **Guided agents (SAG, PAG) jump-start" in page
+    assert "- **PAG improves on SAG: not settled.**" in page and "- **Guided agents (SAG, PIG, PAG) start better than SAC" in page
     assert "| point-circle | " in page.split("## When the rankings stop changing")[1]
 
 

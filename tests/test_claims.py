@@ -22,41 +22,57 @@ def _config(task, agent, curves, violations=None):
 CIRCLE = "RLLG/PointCircle-v0"
 
 
-def test_jump_start_compares_the_first_epochs_with_sac():
+CUP, MASS = "RLLG/BallInCup-v0", "RLLG/PointMass-v0"  # attractive: the jump-start claim's tasks
+GUIDED = ("sag", "pig", "pag")
+
+
+def test_jump_start_compares_the_first_epochs_of_every_guided_agent_with_sac():
     early = [[5.0] * 5 + [0.0] * 5] * 3
     late = [[0.0] * 5 + [9.0] * 5] * 3
-    best = {(SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", late), (SAFE_TASK, "sag"): _config(SAFE_TASK, "sag", early),
-            (SAFE_TASK, "pag"): _config(SAFE_TASK, "pag", early)}
+    best = {(CUP, "sac"): _config(CUP, "sac", late), **{(CUP, a): _config(CUP, a, early) for a in GUIDED}}
     assert claims.jump_start(best)[0] == "holds"
-    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", [[-1.0] * 10] * 3)
+    best[(CUP, "pig")] = _config(CUP, "pig", [[-1.0] * 10] * 3)  # PIG is a guided agent too (the paper's "all")
     verdict, numbers = claims.jump_start(best)
-    assert verdict == "does not hold" and "SAC 0.0, SAG 5.0, PAG -1.0" in numbers
+    assert verdict == "does not hold" and "ball-in-cup: SAC 0.0, SAG 5.0, PIG -1.0, PAG 5.0" in numbers
+    assert numbers.startswith("attractive tasks, mean evaluation return over epochs 0–4 (seed means): ")
 
 
-def test_jump_start_needs_both_guided_agents_enough_seeds_and_a_difference():
+def test_jump_start_reads_only_the_attractive_tasks():
+    """The paper claims a better start on the attractive tasks; on the safety tasks its claim is safety."""
+    early, flat = [[5.0] * 5] * 3, [[-1.0] * 5] * 3
+    best = {(CUP, "sac"): _config(CUP, "sac", flat), **{(CUP, a): _config(CUP, a, early) for a in GUIDED}}
+    best.update({(SAFE_TASK, a): _config(SAFE_TASK, a, flat if a != "sac" else early) for a in ("sac", *GUIDED)})
+    verdict, numbers = claims.jump_start(best)
+    assert verdict == "holds" and "cartpole" not in numbers
+    safety_only = {k: v for k, v in best.items() if k[0] == SAFE_TASK}
+    assert claims.jump_start(safety_only) == (
+        "not settled", "no attractive task (one without a safety cost) has SAC and a guided agent")
+
+
+def test_jump_start_needs_every_guided_agent_enough_seeds_and_a_difference():
     early = [[5.0] * 5] * 3
     flat = [[-1.0] * 5] * 3  # no reward found in the first epochs
-    best = {(SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", flat), (SAFE_TASK, "sag"): _config(SAFE_TASK, "sag", early)}
+    best = {(CUP, "sac"): _config(CUP, "sac", flat), (CUP, "sag"): _config(CUP, "sag", early),
+            (CUP, "pig"): _config(CUP, "pig", early)}
     verdict, numbers = claims.jump_start(best)
-    assert verdict == "not settled" and numbers.endswith("(missing: PAG on cartpole)")
-    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", early[:1])
+    assert verdict == "not settled" and numbers.endswith("(missing: PAG on ball-in-cup)")
+    best[(CUP, "pag")] = _config(CUP, "pag", early[:1])
     verdict, numbers = claims.jump_start(best)
-    assert verdict == "not settled" and "(fewer than 2 seeds: PAG on cartpole (1))" in numbers
-    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", [[-9.0] * 5])  # one seed refutes nothing either
+    assert verdict == "not settled" and "(fewer than 2 seeds: PAG on ball-in-cup (1))" in numbers
+    best[(CUP, "pag")] = _config(CUP, "pag", [[-9.0] * 5])  # one seed refutes nothing either
     assert claims.jump_start(best)[0] == "not settled"
-    best[(SAFE_TASK, "pag")] = _config(SAFE_TASK, "pag", early)
-    best[(CIRCLE, "sac")], best[(CIRCLE, "sag")], best[(CIRCLE, "pag")] = (
-        _config(CIRCLE, a, flat) for a in ("sac", "sag", "pag"))
-    verdict, numbers = claims.jump_start(best)  # all three alike on point-circle: it tells nothing
-    assert verdict == "holds" and "(SAC and the guided agents alike, which says nothing: point-circle)" in numbers
-    best[(CIRCLE, "pag")] = _config(CIRCLE, "pag", early)  # now the task tells them apart: SAG gave no jump-start
+    best[(CUP, "pag")] = _config(CUP, "pag", early)
+    best.update({(MASS, a): _config(MASS, a, flat) for a in ("sac", *GUIDED)})
+    verdict, numbers = claims.jump_start(best)  # all alike on point-mass: it tells nothing
+    assert verdict == "holds" and "(SAC and the guided agents alike, which says nothing: point-mass)" in numbers
+    best[(MASS, "pag")] = _config(MASS, "pag", early)  # now the task tells them apart: SAG and PIG gave none
     verdict, numbers = claims.jump_start(best)
-    assert verdict == "does not hold" and "point-circle: SAC -1.0, SAG -1.0, PAG 5.0" in numbers
-    best = {(CIRCLE, "sag"): _config(CIRCLE, "sag", early), (SAFE_TASK, "sac"): _config(SAFE_TASK, "sac", flat),
-            (SAFE_TASK, "sag"): _config(SAFE_TASK, "sag", early), (SAFE_TASK, "pag"): _config(SAFE_TASK, "pag", early)}
+    assert verdict == "does not hold" and "point-mass: SAC -1.0, SAG -1.0, PIG -1.0, PAG 5.0" in numbers
+    best = {(MASS, "sag"): _config(MASS, "sag", early), (CUP, "sac"): _config(CUP, "sac", flat),
+            **{(CUP, a): _config(CUP, a, early) for a in GUIDED}}
     verdict, numbers = claims.jump_start(best)
-    assert verdict == "holds" and numbers.endswith("(no SAC to compare with: point-circle)")
-    assert numbers.startswith("mean evaluation return over epochs 0–4: cartpole: SAC -1.0, SAG 5.0, PAG 5.0")
+    assert verdict == "holds" and numbers.endswith("(no SAC to compare with: point-mass)")
+    assert "ball-in-cup: SAC -1.0, SAG 5.0, PIG 5.0, PAG 5.0" in numbers
 
 
 def test_stays_safe_needs_every_seed_of_sag_and_pag_clean():
@@ -104,6 +120,12 @@ def test_interval_rules():
     assert claims.best_overall({"iqm": iqm})[0] == "does not hold"
     assert claims.best_overall({"iqm": {"sag": (0.5, 0.4, 0.6)}})[1] == (
         "no all-task IQM of PAG (rliable missing, fewer than two tasks, or it lacks a scored task)")
+    # The paper compared its four agents: another baseline above PAG does not refute its claim.
+    iqm = {"pag": (0.8, 0.7, 0.9), "sag": (0.5, 0.4, 0.6), "residual": (1.0, 0.95, 1.05)}
+    verdict, numbers = claims.best_overall({"iqm": iqm})
+    assert verdict == "holds" and "residual" not in numbers and "the paper's agents: SAG 0.50" in numbers
+    assert claims.best_overall({"iqm": {"pag": (0.8, 0.7, 0.9), "jsrl": (0.1, 0.0, 0.2)}}) == (
+        "not settled", "no other of the paper's agents (SAC, SAG, PIG) has an all-task IQM")
 
 
 def test_interval_claims_need_enough_runs_and_tasks():
@@ -193,3 +215,13 @@ def test_ranking_stability_finds_the_last_change():
     assert (stable, k) == (8, 20)
     flips = [[0.0] * 19 + [1000.0]]
     assert claims.ranking_stability({"a": _config(SAFE_TASK, "a", flips), "b": _config(SAFE_TASK, "b", b)}) == (None, 20)
+
+
+def test_the_safety_claim_counts_the_violations_of_a_run_that_diverged():
+    clean = _config(SAFE_TASK, "sag", [[1.0, 1.0]] * 2)
+    pag = _config(SAFE_TASK, "pag", [[1.0, 1.0]] * 2)
+    diverged = _config(SAFE_TASK, "pag", [[1.0, float("nan")]], violations=[9]).runs[0]
+    pag.diverged = [diverged]  # left out of the scores by report.group, not of the safety count
+    best = {(t, a): c for t in (SAFE_TASK, CIRCLE) for a, c in (("sag", clean), ("pag", pag))}
+    verdict, numbers = claims.stays_safe(best)
+    assert verdict == "does not hold" and "PAG 3.0 (max 9)" in numbers
