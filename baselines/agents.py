@@ -165,7 +165,10 @@ class PAG(_Switching, _Scheduled, SAC):
         xi, logp = self.perturbation(xi_params, batch["obs"], batch["guide_action"], noise["xi"])
         q = self.q_values(params, batch["obs"], (batch["guide_action"] + xi).clamp(-1.0, 1.0)).min(0).values
         weight = batch["lam"]
-        norm = weight.sum().clamp(min=1.0)  # a mean over the states where the guide is trusted
+        total = weight.sum()
+        # A mean over the states where the guide is trusted, λ-weighted (a soft λ's
+        # Σλ < 1 too); a batch with none leaves ξ and α_ξ as they are (extra_update).
+        norm = torch.where(total > 0, total, torch.ones_like(total))
         alpha = params["xlog_alpha"].exp().detach()
         loss = (weight * (alpha * logp - q)).sum() / norm
         return loss, {"loss_xi": loss, "logp_xi": ((weight * logp).sum() / norm).detach()}
@@ -178,8 +181,16 @@ class PAG(_Switching, _Scheduled, SAC):
         alpha_grad = {"xlog_alpha": -(info["logp_xi"] + self.target_entropy)}
         alpha_state = {k: adam[k] for k in ("m_xlog_alpha", "v_xlog_alpha")}
         alpha, alpha_adam = adam_step({"xlog_alpha": params["xlog_alpha"]}, alpha_grad, alpha_state, step, self.config.lr)
-        info["alpha_xi"] = alpha["xlog_alpha"].exp()
-        return {**xi_params, **alpha}, {**xi_adam, **alpha_adam}, info
+        # No trusted state in the batch: ξ acts on none, so neither it nor its temperature
+        # learns anything (Adam's momentum would still move them, and α_ξ's gradient is
+        # −(0 + target) there, which pushed it down).  A select, not a branch, so the
+        # compiled update has one graph; the shared Adam step count still advances.
+        trusted = batch["lam"].sum() > 0
+        new, new_adam = {**xi_params, **alpha}, {**xi_adam, **alpha_adam}
+        new = {k: torch.where(trusted, v, params[k]) for k, v in new.items()}
+        new_adam = {k: torch.where(trusted, v, adam[k]) for k, v in new_adam.items()}
+        info["alpha_xi"] = new["xlog_alpha"].exp()
+        return new, new_adam, info
 
     def guide_actions(self, obs, guide_action, deterministic):
         inputs = np.concatenate([obs, guide_action], axis=-1)

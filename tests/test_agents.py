@@ -167,6 +167,24 @@ def test_pag_xi_temperature_target_is_reachable_for_every_phi():
     assert float(small.params["xlog_alpha"]) < start  # the entropy is above its target: α_ξ falls
 
 
+def test_pag_xi_and_its_temperature_stay_put_on_a_batch_with_no_trusted_state():
+    """ξ acts only where λ ≥ λ⁻: a batch without a trusted state teaches it nothing (its
+    temperature used to fall by lr an update there, and Adam's momentum moved ξ)."""
+    rng = np.random.default_rng(0)
+    untrusted = ReplayBuffer(OBS, ACT, capacity=500)
+    for _ in range(300):
+        untrusted.add(rng.normal(size=OBS), rng.uniform(-1, 1, ACT), rng.normal(), rng.normal(size=OBS), 0.0,
+                      0.0, rng.uniform(-1, 1, ACT), 0.0, rng.uniform(-1, 1, ACT))
+    agent = make_agent("pag", _config(), Schedule("constant", 1.0), seed=3, compile=False)
+    agent.update_from_replay(_filled_buffer(), 3)  # momentum in ξ's Adam state
+    before = {k: v.clone() for k, v in agent.params.items()}
+    agent.update_from_replay(untrusted, 20)
+    for k, v in agent.params.items():
+        if k.startswith("xi") or k == "xlog_alpha":
+            assert torch.equal(v, before[k]), k
+    assert not torch.equal(agent.params["log_alpha"], before["log_alpha"])  # the rest still learns
+
+
 def test_pag_critic_target_uses_the_perturbed_guide():
     agent = _agent("pag", beta=0.5)
     batch, noise = _batch(next_lam=1.0), _noise(agent)
