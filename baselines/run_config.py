@@ -38,7 +38,8 @@ UPDATE_MODES = ("epoch", "interleaved")
 #: Options that only one agent reads.
 AGENT_ONLY = {"jsrl_stages": "jsrl", "jsrl_tolerance": "jsrl", "jsrl_random": "jsrl", "residual_scale": "residual"}
 #: Fields of a run's configuration that ``--resume`` may change: the budget and how it is
-#: computed, never what is computed.
+#: computed, never what is computed (``fuse`` and ``compile`` change the floats by rounding
+#: only: the same random stream, the same updates).
 RESUMABLE_CHANGES = ("epochs", "out", "progress", "compile", "fuse")
 #: Where a field of TrainConfig also appears (its ``role``):
 #: "protocol": the protocol every agent of a benchmark shares (``rllg bench``'s flags,

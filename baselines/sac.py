@@ -22,7 +22,8 @@ compiled call (:attr:`SAC.fuse`), gathering the batches from the replay buffer's
 inside the graph, so the per-call cost (argument handling, the wrapper around the graph)
 is paid once per ``K`` updates.  The indices and noise of every update are drawn from
 the agent's generator in the same order whatever ``K`` is, so ``K`` fused updates equal
-``K`` single ones (``tests/test_agents.py``).
+``K`` single ones: to the bit in eager mode; compiled, to float rounding (the compiler
+may order a fused graph's arithmetic differently; ``tests/test_agents.py`` checks both).
 """
 
 from __future__ import annotations

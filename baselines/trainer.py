@@ -20,7 +20,9 @@ state, torch generator), the numpy generator, the counters, the training env its
 (pickled mid-episode; RLLG envs restore their simulator state) and the position in the
 replay buffer, whose contents are saved once, as one chunk per epoch, so a checkpoint
 costs one epoch of transitions rather than the whole buffer.  ``resume=True`` continues
-a killed run and gives the same results as an uninterrupted one.
+a killed run and gives the same results as an uninterrupted one (to the bit with the same
+``fuse`` and ``compile``; changing either on resume, which is allowed, changes the floats
+by rounding only, as a fused compiled call does).
 """
 
 from __future__ import annotations
