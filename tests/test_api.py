@@ -143,6 +143,45 @@ def test_pickle_round_trip_continues_the_episode(task_id):
     clone.close()
 
 
+def test_a_pickled_env_keeps_its_seed_and_its_spaces_generators(task_id):
+    """Reading np_random_seed on a copy used to reseed its generator from the OS (vector
+    envs read it), and a seeded action space lost its stream."""
+    env = gym.make(task_id).unwrapped
+    env.reset(seed=5)
+    env.action_space.seed(123)
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.np_random_seed == env.np_random_seed == 5
+    np.testing.assert_array_equal(env.reset()[0], clone.reset()[0])
+    np.testing.assert_array_equal(env.action_space.sample(), clone.action_space.sample())
+    env.close()
+    if env._is_closed():  # a simulator released (Point-Fall is kinematic: nothing to release)
+        with pytest.raises(RuntimeError, match="a closed env cannot be pickled"):
+            pickle.dumps(env)
+    clone.close()
+
+
+@pytest.mark.parametrize("task_id", ["RLLG/BallInCup-v0", "RLLG/PointMass-v0"])
+def test_a_pickled_dm_control_env_continues_exactly_through_contacts(task_id):
+    """The constraint solver's warm start travels too (reset_context zeroed it, and a copy
+    taken in contact or at a joint limit drifted in the low bits)."""
+    env = gym.make(task_id).unwrapped
+    env.reset(seed=1)
+    guide_or_push = (lambda o: env.guide.action(o)) if task_id.endswith("Cup-v0") else (lambda o: np.ones(2))
+    obs = None
+    for _ in range(150):  # the ball on its rope, the mass against a wall
+        obs, *_ = env.step(guide_or_push(obs) if obs is not None else np.ones(2))
+    assert np.abs(env.physics.data.qacc_warmstart).max() > 0
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(100):
+        a = guide_or_push(obs)
+        obs, r1, *_ = env.step(a)
+        o2, r2, *_ = clone.step(a)
+        np.testing.assert_array_equal(obs, o2)
+        assert r1 == r2
+    env.close()
+    clone.close()
+
+
 @pytest.mark.parametrize("mode", ["sync", "async"])
 def test_vector_envs(mode):
     envs = gym.make_vec("RLLG/SafeCartpole-v0", num_envs=2, vectorization_mode=mode)
@@ -177,6 +216,10 @@ def test_no_render_mode_renders_nothing():
         (np.array([np.inf], dtype=np.float32), "finite"),
         (np.zeros(2, dtype=np.float32), "shape"),
         (np.zeros((1, 1), dtype=np.float32), "shape"),
+        (np.array([0.5 + 1j]), r"real numbers, got dtype complex128"),  # a cast would drop the imaginary part
+        (np.array(["0.5"]), r"real numbers, got dtype <U3"),
+        (np.array([True]), r"real numbers, got dtype bool"),
+        ([None], r"real numbers, got dtype object"),
     ],
 )
 def test_bad_actions_raise(bad, match):

@@ -18,7 +18,8 @@ class RLLGEnv(gym.Env):
     declaration, and ``task_id``), build ``action_space`` / ``observation_space`` and
     implement :meth:`_reset` and :meth:`_step`; :meth:`reset` and :meth:`step` here seed
     the generator, check the action, refuse a step before the first reset
-    (``RuntimeError``, the same for every task) and fill ``info``.  ``info`` always holds ``"cost"``; unless the
+    (``RuntimeError`` from the env itself, the same for every task; through ``gym.make``
+    Gymnasium's order check raises ``gymnasium.error.ResetNeeded`` first) and fill ``info``.  ``info`` always holds ``"cost"``; unless the
     guide is switched off (``guide=None``) it also holds ``"lambda"`` (λ of the returned
     observation) and ``"guide_action"`` (a_g of it), on reset and on every step.
 
@@ -31,7 +32,8 @@ class RLLGEnv(gym.Env):
     never the dynamics or the reward.  Named guides come from the env's own declaration.
 
     Pickling rebuilds the env from its constructor arguments and restores its generator
-    and simulator state, so a pickled env continues its episode exactly.
+    (its seed, and the spaces' generators once seeded) and simulator state, so a pickled
+    env continues its episode exactly.
     """
 
     task: ClassVar[TaskSpec]
@@ -149,8 +151,12 @@ class RLLGEnv(gym.Env):
 
     # --- actions ----------------------------------------------------------------
     def _check_action(self, action) -> np.ndarray:
-        """The action as float64, clipped to [-1, 1]; NaN/inf or a wrong shape is an error."""
-        a = np.asarray(action, dtype=np.float64)
+        """The action as float64, clipped to [-1, 1]; NaN/inf, a wrong shape or anything but
+        real numbers (complex, strings, bools: a cast would drop or invent a value) is an error."""
+        a = np.asarray(action)
+        if a.dtype.kind not in "fiu":
+            raise ValueError(f"{self.task_id}: action must be real numbers, got dtype {a.dtype}: {action!r}")
+        a = a.astype(np.float64, copy=False)
         if a.shape != self.action_space.shape:
             raise ValueError(f"{self.task_id}: action must have shape {self.action_space.shape}, got {a.shape}")
         # Fast path on plain floats (numpy reductions cost more than the check on 1-2
@@ -173,20 +179,37 @@ class RLLGEnv(gym.Env):
         pass
 
     def __getstate__(self):
+        if self._is_closed():
+            raise RuntimeError(f"{self.task_id}: a closed env cannot be pickled (its simulator is gone); "
+                               "pickle it before close(), or make a new one with gym.make")
         rng = self._np_random.bit_generator.state if self._np_random is not None else None
+        spaces = {name: space._np_random.bit_generator.state for name, space in
+                  (("action_space", self.action_space), ("observation_space", self.observation_space))
+                  if getattr(space, "_np_random", None) is not None}  # only once seeded or sampled
         return {
             "init_kwargs": self._init_kwargs,
             "np_random": rng,
+            # Without it, reading np_random_seed on the copy would reseed its generator.
+            "np_random_seed": getattr(self, "_np_random_seed", None),
+            "space_rngs": spaces,
             "sim": self._get_sim_state(),
             "started": self._started,
         }
 
+    @staticmethod
+    def _generator(state: dict) -> np.random.Generator:
+        bit_generator = getattr(np.random, state["bit_generator"])()
+        bit_generator.state = state
+        return np.random.Generator(bit_generator)
+
     def __setstate__(self, state):
         self.__init__(**state["init_kwargs"])
         if state["np_random"] is not None:
-            bit_generator = getattr(np.random, state["np_random"]["bit_generator"])()
-            bit_generator.state = state["np_random"]
-            self._np_random = np.random.Generator(bit_generator)
+            self._np_random = self._generator(state["np_random"])
+            if state.get("np_random_seed") is not None:
+                self._np_random_seed = state["np_random_seed"]
+        for name, rng in state.get("space_rngs", {}).items():
+            getattr(self, name)._np_random = self._generator(rng)
         if state["sim"] is not None:
             self._set_sim_state(state["sim"])
         self._started = state.get("started", state["sim"] is not None)

@@ -202,10 +202,16 @@ class DmControlEnv(RLLGEnv):
 
     # --- pickling -------------------------------------------------------------------
     def _get_sim_state(self):
-        return {"state": self._physics.get_state().copy(), "time": float(self._physics.data.time), "ctrl": self._physics.data.ctrl.copy()}
+        data = self._physics.data
+        # qacc_warmstart: the constraint solver starts the next step from it; reset_context
+        # zeroes it, and a contact or a joint limit then solves to other low bits.
+        return {"state": self._physics.get_state().copy(), "time": float(data.time), "ctrl": data.ctrl.copy(),
+                "qacc_warmstart": data.qacc_warmstart.copy()}
 
     def _set_sim_state(self, state):
         with self._physics.reset_context():
             self._physics.set_state(state["state"])
             self._physics.data.time = state["time"]
             self._physics.data.ctrl[:] = state["ctrl"]
+        if "qacc_warmstart" in state:  # after the context, whose exit recomputes the rest
+            self._physics.data.qacc_warmstart[:] = state["qacc_warmstart"]
