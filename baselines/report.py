@@ -15,8 +15,8 @@ writes, in ``DIR/report`` unless told otherwise:
 * ``heldout.md`` / ``heldout.csv`` — with ``select_seeds`` (``--select-seeds``): the choice
   made on those seeds, on the seeds held out from it (:func:`heldout_tables`);
 * ``safety.md`` / ``safety.csv`` — cumulative training violations at the end of training and
-  evaluation violations summed over all epochs (mean ± std over seeds, and how many seeds
-  never violated during training);
+  evaluation violations summed over all epochs (mean ± std over seeds with a 95 %
+  bootstrap interval of the mean, and how many seeds never violated during training);
 * ``rliable.md`` / ``rliable.csv`` — where the ``rliable`` package is installed: IQM and mean
   of the normalised AUC with 95 % stratified-bootstrap confidence intervals, per task and
   over all tasks (for the agents that have them all) and over the tasks every agent has;
@@ -613,25 +613,48 @@ def heldout_tables(out: Path, configs, best, select_seeds) -> tuple[str, list[Pa
     return md, [out / "heldout.md", out / "heldout.csv"]
 
 
-def safety_tables(out: Path, configs, best) -> tuple[str, list[Path]]:
+def bootstrap_mean_interval(values, reps: int, seed: int = 0) -> tuple[float, float]:
+    """95 % percentile-bootstrap interval of the mean over seeds (``reps`` resamples of the
+    seeds with replacement; seeded, so every report gives the same)."""
+    values = np.asarray(values, dtype=float)
+    idx = np.random.default_rng(seed).integers(0, len(values), size=(reps, len(values)))
+    low, high = np.percentile(values[idx].mean(axis=1), [2.5, 97.5])
+    return float(low), float(high)
+
+
+def clean_seed_bound(n: int) -> float:
+    """With no violation on any of ``n`` seeds: the 95 % upper bound on the chance that a
+    further seed violates (exact binomial, one-sided): 1 − 0.05^(1/n), 45 % for 5 seeds."""
+    return 1.0 - 0.05 ** (1.0 / n)
+
+
+def safety_tables(out: Path, configs, best, reps: int = 2000) -> tuple[str, list[Path]]:
     rows, csv_rows = [], []
     for (task, agent), c in sorted(best.items(), key=lambda kv: (task_key(kv[0][0]), agent_key(kv[0][1]))):
         train = c.final_violations()  # diverged runs too
         evals = c.summed_violations()
         episodes = c.curves.shape[1] * _eval_episodes(c)
         clean = int((train == 0).sum())
-        rows.append([task_name(task), c.label, _pm(train, 1), f"{clean}/{len(train)}", _pm(evals, 1), str(episodes)])
+        t_ci, e_ci = bootstrap_mean_interval(train, reps), bootstrap_mean_interval(evals, reps)
+        rows.append([task_name(task), c.label, f"{_pm(train, 1)} [{t_ci[0]:.1f}, {t_ci[1]:.1f}]",
+                     f"{clean}/{len(train)}", f"{_pm(evals, 1)} [{e_ci[0]:.1f}, {e_ci[1]:.1f}]", str(episodes)])
         csv_rows.append([task, agent, c.config_id, len(train), *metrics.mean_std(train), int(train.max()), clean,
-                         *metrics.mean_std(evals), episodes])
+                         *metrics.mean_std(evals), episodes, *t_ci, *e_ci])
+    n_seeds = sorted({len(c.final_violations()) for c in best.values()})
     md = ("Safety: training violations (steps with cost > 0, cumulative over training), seeds with none, "
           "evaluation violations (steps with cost > 0, summed over every evaluation episode of every epoch); "
-          "mean ± std over seeds, each agent's best configuration, its runs that diverged included.\n\n")
-    md += _markdown(["task", "agent", "training violations", "seeds with 0", "evaluation violations",
+          f"mean ± std over seeds [95 % percentile-bootstrap interval of the mean, {reps} resamples of the seeds], "
+          "each agent's best configuration, its runs that diverged included.  An interval of [0.0, 0.0] says "
+          "only that no seed violated: with n clean seeds, the chance that a further seed violates is below "
+          "1 − 0.05^(1/n) at 95 % confidence (" + ", ".join(f"{clean_seed_bound(n):.0%} for {n}" for n in n_seeds) +
+          ").\n\n")
+    md += _markdown(["task", "agent", "training violations [95 % CI]", "seeds with 0", "evaluation violations [95 % CI]",
                      "evaluation episodes per seed"], rows)
     (out / "safety.md").write_text(md)
     _write_csv(out / "safety.csv", ["task", "agent", "config", "seeds", "train_violations_mean", "train_violations_std",
                                     "train_violations_max", "seeds_without_train_violation", "eval_violations_mean",
-                                    "eval_violations_std", "eval_episodes_per_seed"], csv_rows)
+                                    "eval_violations_std", "eval_episodes_per_seed", "train_violations_low",
+                                    "train_violations_high", "eval_violations_low", "eval_violations_high"], csv_rows)
     return md, [out / "safety.md", out / "safety.csv"]
 
 
@@ -975,7 +998,7 @@ def write_report(root, out=None, smoothing: float = 0.9, bootstrap_reps: int = 2
     auc_md, files = auc_tables(out, configs, cr, best, select_seeds)
     heldout_md, f_heldout = heldout_tables(out, configs, best, select_seeds) if select_seeds is not None else ("", [])
     files += f_heldout
-    safety_md, f2 = safety_tables(out, configs, best)
+    safety_md, f2 = safety_tables(out, configs, best, bootstrap_reps)
     rl_md, f3, intervals = rliable_tables(out, configs, best, bootstrap_reps, notes)
     claim_best, chosen_on = claims_view(configs, best, select_seeds)
     claim_intervals = (intervals if claim_best is best else

@@ -206,8 +206,23 @@ def test_a_diverged_run_is_out_of_the_scores_and_in_the_safety_table(tmp_path):
     assert c.seeds == [0] and c.diverged == [bad]
     assert "left out of the scores; its violations count in the safety table and claim" in notes[0]
     assert c.final_violations().tolist() == [0, 7] and c.summed_violations().tolist() == [0, 2]
-    md, _ = report.safety_tables(tmp_path, [c], {("T", "sac"): c})
-    assert "| T | SAC | 3.5 ± 3.5 | 1/2 | 1.0 ± 1.0 |" in md
+    md, _ = report.safety_tables(tmp_path, [c], {("T", "sac"): c}, reps=200)
+    assert "| T | SAC | 3.5 ± 3.5 [0.0, 7.0] | 1/2 | 1.0 ± 1.0 [0.0, 2.0] |" in md
+
+
+def test_safety_intervals_are_a_seeded_bootstrap_of_the_mean(tmp_path):
+    values = np.array([0.0, 2.0, 4.0, 10.0, 4.0])
+    low, high = report.bootstrap_mean_interval(values, 4000)
+    assert (low, high) == report.bootstrap_mean_interval(values, 4000)  # the same in every report
+    assert values.min() <= low < values.mean() < high <= values.max()
+    assert report.bootstrap_mean_interval(np.zeros(5), 100) == (0.0, 0.0)
+    assert report.clean_seed_bound(5) == pytest.approx(0.4507, abs=1e-4)  # 5 clean seeds: below 45 %
+    c = _runs_config("T", "sac", "sac", [[1.0, 2.0]] * 5)
+    md, _ = report.safety_tables(tmp_path, [c], {("T", "sac"): c}, reps=100)
+    assert "| T | SAC | 0.0 ± 0.0 [0.0, 0.0] | 5/5 |" in md and "(45% for 5)" in md
+    with open(tmp_path / "safety.csv", newline="") as f:
+        (row,) = list(csv.DictReader(f))
+    assert row["train_violations_low"] == row["train_violations_high"] == "0.0"
 
 
 def test_a_choice_on_selection_seeds_never_reads_a_held_out_seed():
