@@ -25,7 +25,7 @@ they concern: ``phi`` to PAG, ``beta`` to PIG/PAG/RG, ``delta`` and ``schedule_p
 ``lambda_threshold`` to the agents that switch to the guide (SAG, naive SAG, PAG), ``hidden``, ``replay_size``,
 ``batch_size`` to every reference agent; a third-party agent gets every key that its
 ``__init__`` names, and, if it takes ``**kwargs``, every key except the reference-only ones
-(``phi``, ``beta``, ``delta``, ``schedule_period``, ``lambda_threshold``).  An agent a key does not concern runs once.
+(:data:`REFERENCE_ONLY`: the reference agents' schedule, guide and baseline keys).  An agent a key does not concern runs once.
 
 Backends: ``local`` (a process pool of ``--workers`` processes; 0 runs in this process) and
 ``ray`` (``--address`` of a cluster, or a local Ray).  A run that raises, or whose worker dies,
@@ -269,6 +269,20 @@ def _schedule_conflict(spec: RunSpec, run_dir: Path) -> str | None:
                              _train_config(spec, run_dir).beta_schedule())
 
 
+def _not_extendable(run_dir: Path) -> str | None:
+    """Why a complete run cannot be extended in place, or ``None``: an agent without
+    ``state_dict`` (SB3's adapter among them) keeps no checkpoint, so "more epochs" would
+    retrain it from epoch 0 over the complete run."""
+    try:
+        stored = json.loads((run_dir / "config.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    if stored.get("resumable", True) or (run_dir / "checkpoint.pkl").exists():
+        return None
+    return ("its agent keeps no checkpoint (no state_dict), so it would train again from epoch 0 over the "
+            "complete run; use another --out, or remove the run's folder to train it from the start")
+
+
 def planned(spec: RunSpec, out) -> tuple[str, int]:
     """What running ``spec`` into ``out`` would do, without doing it (``--dry-run``), and how
     many of its epochs are there already:
@@ -288,6 +302,8 @@ def planned(spec: RunSpec, out) -> tuple[str, int]:
         done = int(json.loads((d / "summary.json").read_text())["epochs"])
         if done >= spec.epochs:
             return ("complete" if done == spec.epochs else "conflict"), done
+        if _not_extendable(d):
+            return "conflict", done
     checkpoint = "checkpoint.pt" if spec.agent in AGENT_NAMES else "checkpoint.pkl"
     if (d / checkpoint).exists() and (d / "metrics.csv").exists() and (d / "config.json").exists():
         if _schedule_conflict(spec, d):
@@ -348,6 +364,9 @@ def _run(spec: RunSpec, run_dir: Path) -> str:
             return "skipped"
         if done > spec.epochs:
             raise ValueError(f"{run_dir} is complete with {done} epochs, more than the {spec.epochs} asked for")
+        why = _not_extendable(run_dir)
+        if why:  # before anything is changed: the run stays complete
+            raise ValueError(f"cannot extend {run_dir} from {done} to {spec.epochs} epochs: {why}")
         summary_path.unlink()  # more epochs asked for: extend the run
     run_dir.mkdir(parents=True, exist_ok=True)
     # Atomic: a kill mid-write must not leave a half file that every later attempt trips on.

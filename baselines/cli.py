@@ -158,7 +158,8 @@ def _bench(args) -> int:
                                   retries=args.retries)
     except KeyboardInterrupt:
         print(f"\ninterrupted: complete runs are kept in {args.out}, the others continue from their last epoch's "
-              f"checkpoint; continue with: {_resume_command(args.argv, args.out, resume_flag=False)}", file=sys.stderr)
+              "checkpoint (an agent without state_dict, e.g. sb3:..., starts its run again); continue with: "
+              f"{_resume_command(args.argv, args.out, resume_flag=False)}", file=sys.stderr)
         return 130
     print(bench.listing(results))
     if args.report:

@@ -331,6 +331,13 @@ def group(runs: list[Run], notes: list[str]) -> list[Config]:
         rs = [r for r in rs if r not in broken]
         if not rs:
             continue
+        odd = [r for r in rs if r.rows and "env_steps" in r.rows[-1]
+               and float(r.rows[-1]["env_steps"]) != len(r.rows) * r.steps_per_epoch]
+        if odd:  # e.g. an on-policy algorithm's rollouts of its own length: more data per evaluation point
+            r = odd[0]
+            notes.append(f"{task} {config_id}: {len(odd)} run(s) collected another number of env steps than "
+                         f"{r.steps_per_epoch} an epoch ({r.dir}: {float(r.rows[-1]['env_steps']):.0f} in "
+                         f"{len(r.rows)} epochs), so their epochs are not the other agents'; compare them by env steps")
         lengths = {len(r.rows) for r in rs}
         k = min(lengths)
         if len(lengths) > 1:

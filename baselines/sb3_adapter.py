@@ -38,6 +38,15 @@ constructor unchanged (e.g. ``--grid learning_rate=1e-3,3e-4``).  ``steps_per_ep
 ``start_steps`` come from the harness (``--steps-per-epoch``, ``--start-steps``), never
 from a grid.
 
+On-policy algorithms (PPO, A2C) collect rollouts of ``n_steps``, whatever ``learn`` is
+asked for: ``n_steps`` defaults to ``steps_per_epoch`` (SB3's PPO would take 2048 steps an
+epoch, twice the reference agents' data per evaluation point), and one that does not
+divide the epoch is refused; ``replay_size`` and ``update_mode`` do not apply to them and
+are refused as grid keys.  TD3 and DDPG, whose policies are deterministic, explore with
+Gaussian action noise of σ = 0.1 (``NormalActionNoise``, as SB3's examples and the TD3
+paper do; SB3's own default is none, which leaves them acting deterministically after
+the warm-up): ``--grid action_noise=0.2`` sets σ, ``action_noise=0`` turns it off.
+
 Training safety violations are counted by a callback from ``info["cost"]``.  The adapter has
 no ``state_dict``: an interrupted SB3 run starts again from epoch 0 when the sweep resumes
 (saving SB3's replay buffer every epoch would cost more than the epoch).
@@ -66,11 +75,11 @@ def _sb3():
 
 def check_algorithm(name: str) -> type:
     """The SB3 algorithm class called ``name`` (``SAC``, ``TD3``, ``PPO``, …), or a clear error."""
-    from stable_baselines3.common.base_class import BaseAlgorithm
-
     from rllg_envs.baselines.third_party import AgentLoadError
 
-    sb3 = _sb3()
+    sb3 = _sb3()  # first: without SB3 this is the one-line "pip install" error
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
     cls = getattr(sb3, name, None)
     if not (isinstance(cls, type) and issubclass(cls, BaseAlgorithm)):
         known = sorted(n for n in dir(sb3) if isinstance(getattr(sb3, n), type) and issubclass(getattr(sb3, n), BaseAlgorithm))
@@ -105,6 +114,8 @@ class SB3Agent:
         kwargs = {"policy_kwargs": policy_kwargs, "device": "cpu", "verbose": 0, **sb3_kwargs}
         if update_mode not in ("epoch", "interleaved"):
             raise ValueError(f"sb3:{algorithm}: update_mode must be 'epoch' or 'interleaved', got {update_mode!r}")
+        if self._takes(self.cls, "action_noise"):
+            kwargs["action_noise"] = self._action_noise(algorithm, kwargs.get("action_noise", self._DEFAULT_NOISE))
         if issubclass(self.cls, OffPolicyAlgorithm):
             kwargs.setdefault("buffer_size", int(replay_size or d.replay_size))
             kwargs.setdefault("batch_size", int(batch_size))
@@ -116,10 +127,47 @@ class SB3Agent:
                 kwargs.setdefault("learning_starts", int(start_steps))
                 kwargs.setdefault("train_freq", 1)
                 kwargs.setdefault("gradient_steps", 1)
-        elif batch_size != 256:
-            kwargs.setdefault("batch_size", int(batch_size))
+        else:
+            if batch_size != 256:
+                kwargs.setdefault("batch_size", int(batch_size))
+            if self._takes(self.cls, "n_steps"):
+                n_steps = kwargs.setdefault("n_steps", int(steps_per_epoch))
+                if int(steps_per_epoch) % int(n_steps):
+                    raise ValueError(f"sb3:{algorithm}: n_steps={n_steps} does not divide the epoch's "
+                                     f"{steps_per_epoch} steps: an epoch would collect "
+                                     f"{-(-int(steps_per_epoch) // int(n_steps)) * int(n_steps)}, more than the "
+                                     "reference agents (leave n_steps out: it defaults to the epoch)")
         self.policy, self.kwargs = policy, kwargs
         self.model = None
+
+    #: TD3's and DDPG's exploration noise unless a grid sets it (σ of NormalActionNoise).
+    _DEFAULT_NOISE = "default"
+
+    @staticmethod
+    def _takes(cls, keyword: str) -> bool:
+        import inspect
+
+        return keyword in inspect.signature(cls.__init__).parameters
+
+    def _action_noise(self, algorithm: str, value):
+        """SB3's ``action_noise`` from a grid value: σ of Gaussian noise (0: none), an SB3
+        noise object as is; by default σ = 0.1 for TD3 and DDPG, none for the others."""
+        import numbers
+
+        from stable_baselines3 import TD3
+        from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+
+        if isinstance(value, ActionNoise) or value is None:
+            return value
+        if isinstance(value, str) and value == self._DEFAULT_NOISE:
+            value = 0.1 if issubclass(self.cls, TD3) else 0.0  # DDPG is a TD3 in SB3
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not 0 <= value < math.inf:
+            raise ValueError(f"sb3:{algorithm}: action_noise is the σ of Gaussian exploration noise, a number >= 0 "
+                             f"(0: none), got {value!r}")
+        if value == 0:
+            return None
+        dim = self.action_space.shape[0]
+        return NormalActionNoise(mean=np.zeros(dim), sigma=float(value) * np.ones(dim))
 
     @classmethod
     def check_kwargs(cls, algorithm: str = "SAC", **kwargs) -> None:
@@ -134,6 +182,14 @@ class SB3Agent:
         if harness:
             raise ValueError(f"agent 'sb3:{algorithm}': {harness} come from the protocol (--steps-per-epoch, "
                              "--start-steps, the task), not from --grid")
+        from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+        off_policy_only = sorted({"replay_size", "update_mode"} & set(kwargs))
+        if off_policy_only and not issubclass(algo, OffPolicyAlgorithm):
+            raise ValueError(f"agent 'sb3:{algorithm}': {off_policy_only} apply to off-policy algorithms only "
+                             f"(a replay buffer, updates per epoch); {algorithm} collects rollouts of n_steps")
+        if "action_noise" in kwargs and not cls._takes(algo, "action_noise"):
+            raise ValueError(f"agent 'sb3:{algorithm}': action_noise applies to off-policy algorithms only")
         if kwargs.get("update_mode", "epoch") not in ("epoch", "interleaved"):
             raise ValueError(f"agent 'sb3:{algorithm}': update_mode must be 'epoch' or 'interleaved', "
                              f"got {kwargs['update_mode']!r}")

@@ -218,8 +218,13 @@ class ProtocolTrainer(EpochLoop):
         t0, steps_before = time.perf_counter(), self.total_steps
         if self.owns_loop:
             stats = dict(agent.learn(self.env, c.steps_per_epoch) or {})
-            self.train_violations += int(stats.get("train_violations", 0))
-            self.total_steps = int(stats.get("env_steps", self.total_steps + c.steps_per_epoch))
+            missing = [k for k in ("train_violations", "env_steps") if k not in stats]
+            if missing:  # a silent 0 would score an agent that never counted as perfectly safe
+                raise ValueError(f"{c.agent}.learn() returned no {missing}: an agent that runs its own loop must "
+                                 "count its training violations (steps with info['cost'] > 0) and report its "
+                                 f"total env steps; it returned {sorted(stats)}")
+            self.train_violations += int(stats["train_violations"])
+            self.total_steps = int(stats["env_steps"])
             finished_n, finished_mean = int(stats.get("train_episodes", 0)), stats.get("train_return", math.nan)
             means = {k: float(stats[k]) for k in METRIC_COLUMNS if k in stats}
             guide_share = float(stats.get("guide_share", math.nan))
@@ -232,7 +237,8 @@ class ProtocolTrainer(EpochLoop):
                 else:
                     action = np.asarray(agent.act(self.obs, False), dtype=np.float32).reshape(self.env.action_space.shape)
                 next_obs, reward, terminated, truncated, info = self.env.step(action)
-                agent.observe(self.obs, action, float(reward), next_obs, bool(terminated), bool(truncated), info)
+                executed = np.clip(action, low, high)  # what the env ran (it clips what it is given)
+                agent.observe(self.obs, executed, float(reward), next_obs, bool(terminated), bool(truncated), info)
                 self.total_steps += 1
                 self.train_violations += int(info.get("cost", 0.0) > 0)
                 self.episode_return += float(reward)

@@ -110,3 +110,36 @@ class Sleepy(ConstantAgent):
 
         time.sleep(0.5)
         return super().update()
+
+
+class Forgetful:
+    """Owns its loop but reports no training violations (the harness must not read 0)."""
+
+    def __init__(self, observation_space, action_space, guide, seed):
+        self.action = np.zeros(action_space.shape, np.float32)
+
+    def learn(self, env, steps):
+        for _ in range(steps):
+            env.step(self.action)
+        return {"env_steps": steps}
+
+    def act(self, obs, deterministic):
+        return self.action
+
+
+class Stateless(ConstantAgent):
+    """A ConstantAgent without state_dict: it keeps no checkpoint, so a run cannot be extended."""
+
+    state_dict = load_state_dict = None
+
+
+class Unsquashed(ConstantAgent):
+    """Acts outside [-1, 1]; records the actions observe() is given."""
+
+    seen: list = []
+
+    def act(self, obs, deterministic):
+        return np.full_like(self.action, 3.0)
+
+    def observe(self, obs, action, reward, next_obs, terminated, truncated, info):
+        type(self).seen.append(np.array(action))

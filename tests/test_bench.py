@@ -142,7 +142,7 @@ def test_the_held_out_choice_compares_only_configurations_run_on_held_out_seeds(
 def _runs_config(task, agent, config_id, curves, seed0=0):
     """Runs of these evaluation curves (seeds of different lengths: truncated, as report.group does)."""
     runs = [report.Run(task, agent, config_id, {}, seed0 + i, Path("."),
-                       [{"eval_return": r, "env_steps": 5000 * (k + 1), "train_violations": 0, "eval_violations": 0}
+                       [{"eval_return": r, "env_steps": 1000 * (k + 1), "train_violations": 0, "eval_violations": 0}
                         for k, r in enumerate(c)]) for i, c in enumerate(curves)]
     k = min(len(c) for c in curves)
     return report.Config(task, agent, config_id, {}, runs, np.array([c[:k] for c in curves], float))
@@ -206,6 +206,12 @@ def test_a_diverged_run_is_out_of_the_scores_and_in_the_safety_table(tmp_path):
     assert c.seeds == [0] and c.diverged == [bad]
     assert "left out of the scores; its violations count in the safety table and claim" in notes[0]
     assert c.final_violations().tolist() == [0, 7] and c.summed_violations().tolist() == [0, 2]
+    fast = _runs_config("T", "sb3-PPO", "sb3-PPO", [[1.0, 2.0]])
+    fast.runs[0].rows[1]["env_steps"] = 4096  # rollouts of 2048 steps
+    notes = []
+    report.group(fast.runs, notes)
+    assert notes == ["T sb3-PPO: 1 run(s) collected another number of env steps than 1000 an epoch (.: 4096 in 2 "
+                     "epochs), so their epochs are not the other agents'; compare them by env steps"]
     md, _ = report.safety_tables(tmp_path, [c], {("T", "sac"): c}, reps=200)
     assert "| T | SAC | 3.5 ± 3.5 [0.0, 7.0] | 1/2 | 1.0 ± 1.0 [0.0, 2.0] |" in md
 
@@ -688,6 +694,80 @@ def test_sb3_losses_are_read_once_per_training_call():
     assert (stats["loss_q"], stats["loss_pi"]) == (3.0, -2.0)
 
 
+def test_sb3_on_policy_epochs_collect_the_protocols_steps_and_td3_explores():
+    """PPO's rollouts of 2048 steps gave it twice the reference agents' data per epoch; TD3
+    and DDPG without action noise act deterministically after the warm-up."""
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    from rllg_envs.baselines.sb3_adapter import SB3Agent
+
+    box = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    ppo = SB3Agent(box, box, None, seed=0, algorithm="PPO", env_id=TASK, steps_per_epoch=500)
+    assert ppo.kwargs["n_steps"] == 500
+    assert SB3Agent(box, box, None, seed=0, algorithm="PPO", steps_per_epoch=500, n_steps=250).kwargs["n_steps"] == 250
+    with pytest.raises(ValueError, match=r"n_steps=300 does not divide the epoch's 500 steps: an epoch would collect 600"):
+        SB3Agent(box, box, None, seed=0, algorithm="PPO", steps_per_epoch=500, n_steps=300)
+    for key in ("replay_size", "update_mode"):  # they would make identical runs under other names
+        with pytest.raises(ValueError, match=rf"\['{key}'\] apply to off-policy algorithms only"):
+            bench.validate(bench.expand(["sb3:PPO"], [TASK], [0], {key: [1000 if key == "replay_size" else "epoch"]}))
+    td3 = SB3Agent(box, box, None, seed=0, algorithm="TD3", env_id=TASK)
+    assert isinstance(td3.kwargs["action_noise"], NormalActionNoise)
+    np.testing.assert_allclose(td3.kwargs["action_noise"]._sigma, [0.1, 0.1])
+    assert SB3Agent(box, box, None, seed=0, algorithm="DDPG", action_noise=0.3).kwargs["action_noise"]._sigma[0] == 0.3
+    assert SB3Agent(box, box, None, seed=0, algorithm="TD3", action_noise=0).kwargs["action_noise"] is None
+    assert SB3Agent(box, box, None, seed=0, algorithm="SAC").kwargs["action_noise"] is None  # stochastic already
+    with pytest.raises(ValueError, match="action_noise is the σ of Gaussian exploration noise"):
+        SB3Agent(box, box, None, seed=0, algorithm="TD3", action_noise="normal")
+
+
+def test_sb3_missing_is_the_one_line_install_message(monkeypatch):
+    import sys
+
+    for name in ("stable_baselines3", "stable_baselines3.common", "stable_baselines3.common.base_class"):
+        monkeypatch.setitem(sys.modules, name, None)  # as if not installed, whatever this process imported
+    with pytest.raises(AgentLoadError, match=r"sb3 agents need Stable-Baselines3: pip install 'rllg-envs\[sb3\]'"):
+        load_agent_class("sb3:SAC")
+
+
+def test_an_agent_owning_its_loop_must_report_its_violations(tmp_path):
+    from rllg_envs.baselines.third_party import ProtocolConfig, ProtocolTrainer
+
+    config = ProtocolConfig(agent="bench_agents:Forgetful", env="BenchToy/CostEvery5-v0", epochs=1,
+                            steps_per_epoch=20, eval_episodes=1, out=str(tmp_path / "run"), progress=False)
+    with pytest.raises(ValueError, match=r"learn\(\) returned no \['train_violations'\]: an agent that runs its own "
+                                         r"loop must count its training violations"):
+        ProtocolTrainer(config).run()
+
+
+def test_observe_is_given_the_action_the_env_executed(tmp_path):
+    import bench_agents as agents
+    from rllg_envs.baselines.third_party import ProtocolConfig, ProtocolTrainer
+
+    agents.Unsquashed.seen.clear()
+    config = ProtocolConfig(agent="bench_agents:Unsquashed", env="BenchToy/CostEvery5-v0", epochs=1,
+                            steps_per_epoch=20, start_steps=0, eval_episodes=1, out=str(tmp_path / "run"),
+                            progress=False)
+    ProtocolTrainer(config).run()
+    assert len(agents.Unsquashed.seen) == 20 and all((a == 1.0).all() for a in agents.Unsquashed.seen)
+
+
+def test_a_complete_run_without_checkpoints_is_not_extended_over(tmp_path, capsys):
+    """An agent without state_dict would train again from epoch 0 over the complete run."""
+    args = ["bench", "--agent", "bench_agents:Stateless", "--task", "BenchToy/CostEvery5-v0", "--seeds", "0",
+            "--steps-per-epoch", "20", "--eval-episodes", "1", "--start-steps", "10", "--out", str(tmp_path)]
+    assert cli_main(args + ["--epochs", "2"]) == 0
+    run = tmp_path / "BenchToy_CostEvery5-v0/bench_agents-Stateless/seed0"
+    before = (run / "metrics.csv").read_text()
+    assert cli_main(args + ["--epochs", "3", "--dry-run"]) == 0
+    assert "conflict" in capsys.readouterr().out
+    assert cli_main(args + ["--epochs", "3", "--retries", "0"]) == 1
+    error = (run / "error.txt").read_text() if (run / "error.txt").exists() else capsys.readouterr().out
+    assert "cannot extend" in error and "keeps no checkpoint (no state_dict)" in error
+    assert (run / "summary.json").exists() and (run / "metrics.csv").read_text() == before  # still complete
+
+
 def test_sb3_adapter_short_run(tmp_path):
     pytest.importorskip("stable_baselines3", reason="the SB3 adapter needs stable-baselines3 (pip install 'rllg-envs[sb3]')")
     from rllg_envs.baselines.sb3_adapter import SB3Agent
@@ -878,3 +958,9 @@ def test_ctrl_c_stops_a_local_sweep_at_once(tmp_path):
     assert "interrupted: complete runs are kept in" in err and "continue with: rllg bench" in err
     assert len(list(sweep.glob("*/*/seed*/metrics.csv"))) == 2  # the queued runs did not start
     assert not list(sweep.rglob("summary.json"))
+
+
+def test_the_docs_list_the_grid_keys_a_kwargs_agent_does_not_get():
+    text = " ".join((Path(__file__).parents[1] / "docs" / "benchmarking.md").read_text().split())
+    listed = text.split("(then all keys but the reference agents' own: ")[1].split(")")[0]
+    assert [k.strip(" `") for k in listed.split(",")] == list(bench.REFERENCE_ONLY)
