@@ -36,6 +36,7 @@ the run refuses) and, if it still fails, listed as failed with its error.
 from __future__ import annotations
 
 import ast
+import contextlib
 import itertools
 import json
 import os
@@ -43,6 +44,11 @@ import time
 import traceback
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # Windows: sweep.json is then merged without a lock
+    fcntl = None
 
 import rllg_envs
 from rllg_envs.baselines import report
@@ -574,7 +580,8 @@ def run_sweep(specs: list[RunSpec], out: str, backend: str = "local", workers: i
               address: str | None = None, retries: int = 2, ray_init: dict | None = None, log=print) -> list[dict]:
     """Run every spec (skipping complete ones), retrying failures; returns one final result per run.
 
-    Also writes ``OUT/sweep.json``: this invocation's runs, their status, attempts and errors.
+    Also merges this invocation's runs, their status, attempts and errors into
+    ``OUT/sweep.json`` (:func:`record_sweep`).
     """
     check_sweep_options(out, backend, workers, retries)
     # Absolute, resolved here: a Ray worker resolves a relative path against its own
@@ -606,10 +613,46 @@ def run_sweep(specs: list[RunSpec], out: str, backend: str = "local", workers: i
             final[spec.run_id] = result
         pending = retry
     results = [final[s.run_id] for s in specs]
-    listing = {"out": str(out), "backend": backend, "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-               "runs": [{k: r.get(k) for k in ("run_id", "status", "attempts", "errors", "seconds")} for r in results]}
-    (Path(out) / "sweep.json").write_text(json.dumps(listing, indent=2))
+    record_sweep(Path(out), results, backend)
     return results
+
+
+SWEEP_RECORD_KEYS = ("run_id", "status", "attempts", "errors", "seconds")
+
+
+def record_sweep(out: Path, results: list[dict], backend: str) -> None:
+    """Merge this invocation's results into ``OUT/sweep.json``, one entry per run.
+
+    Two ``rllg bench`` commands may share a sweep directory (two slots of one machine,
+    seed-major, each taking its own seeds): each rewrites only its own runs' entries, under
+    an exclusive lock on ``OUT/sweep.json.lock``, so neither loses the other's.  An entry
+    keeps its first place in the file and holds its run's latest status and when it was
+    reported; ``backend`` and ``finished`` are the last invocation's.
+    """
+    finished = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    path = out / "sweep.json"
+    with _exclusive(out / "sweep.json.lock"):
+        try:
+            runs = {r["run_id"]: r for r in json.loads(path.read_text())["runs"]}
+        except (FileNotFoundError, ValueError, KeyError, TypeError):  # none yet, or not ours: start it again
+            runs = {}
+        for r in results:
+            runs[r["run_id"]] = {**{k: r.get(k) for k in SWEEP_RECORD_KEYS}, "backend": backend, "reported": finished}
+        listing = {"out": str(out), "backend": backend, "finished": finished, "runs": list(runs.values())}
+        atomic_write(path, lambda f: f.write(json.dumps(listing, indent=2).encode()))
+
+
+@contextlib.contextmanager
+def _exclusive(lock_path: Path):
+    """An exclusive advisory lock on ``lock_path`` (blocking); no lock where fcntl is missing (Windows)."""
+    with open(lock_path, "a") as f:
+        if fcntl is not None:
+            fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            if fcntl is not None:
+                fcntl.flock(f, fcntl.LOCK_UN)
 
 
 def listing(results: list[dict]) -> str:

@@ -873,6 +873,46 @@ def test_local_pool_recycles_workers_without_hanging(tmp_path):
     assert len(list((tmp_path / "sweep").rglob("summary.json"))) == 5
 
 
+def test_sweep_json_keeps_the_runs_of_every_invocation_into_one_directory(tmp_path):
+    """Two commands sharing one --out (one per core, each its own seeds) used to leave
+    only the last one's runs in sweep.json."""
+    def sweep(seeds):
+        specs = bench.expand(["bench_agents:ConstantAgent"], ["BenchToy/CostEvery5-v0"], seeds,
+                             protocol=bench.Protocol(1, 40, 1, 0, False))
+        return bench.run_sweep(specs, str(tmp_path), workers=0, log=lambda *_: None)
+
+    sweep([0, 1])
+    sweep([2])
+    sweep([1])  # reported again: skipped now, in its first place
+    runs = json.loads((tmp_path / "sweep.json").read_text())["runs"]
+    assert [(r["run_id"].rsplit("/", 1)[1], r["status"]) for r in runs] == [
+        ("seed0", "complete"), ("seed1", "skipped"), ("seed2", "complete")]
+    assert all(r["backend"] == "local" and r["reported"] for r in runs)
+
+
+def test_concurrent_sweep_records_lose_no_run(tmp_path):
+    import threading
+
+    def record(worker):
+        for i in range(25):
+            bench.record_sweep(tmp_path, [{"run_id": f"w{worker}/run{i}", "status": "complete"}], "local")
+
+    threads = [threading.Thread(target=record, args=(w,)) for w in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    runs = json.loads((tmp_path / "sweep.json").read_text())["runs"]
+    assert sorted(r["run_id"] for r in runs) == sorted(f"w{w}/run{i}" for w in range(2) for i in range(25))
+
+
+def test_a_damaged_sweep_json_is_started_again(tmp_path):
+    (tmp_path / "sweep.json").write_text("{not json")
+    bench.record_sweep(tmp_path, [{"run_id": "a/b/seed0", "status": "failed", "errors": ["x"]}], "ray")
+    (run,) = json.loads((tmp_path / "sweep.json").read_text())["runs"]
+    assert (run["run_id"], run["status"], run["errors"], run["backend"]) == ("a/b/seed0", "failed", ["x"], "ray")
+
+
 def test_a_relative_out_is_resolved_once_in_the_driver(tmp_path, monkeypatch):
     """A Ray worker would resolve "runs/bench" against its own working directory (the
     raylet's, on each node): the sweep hands its workers the driver's absolute path."""
