@@ -8,7 +8,9 @@
     python benchmarks/reference_scores.py table             # the markdown table of docs/guides.md
 
 ``--scores PATH`` (before the command) reads and writes another file than the shipped
-one, and ``--no-compile`` trains eagerly: a trial at a tiny budget (as CI runs it) is
+one (a path that does not exist yet starts as a copy of the shipped file, whose random and
+switched scores are the bars a SAC measurement is decided against), and ``--no-compile``
+trains eagerly: a trial at a tiny budget (as CI runs it) is
 ``--scores /tmp/s.json --no-compile sac RLLG/PointMass-v0 1``.
 
 Random and switched policies: ``rllg_envs.rollouts.run_policy`` (the same code as
@@ -48,8 +50,9 @@ SCORES = REFERENCE_SCORES  # the file read and written (--scores)
 
 
 def _load() -> dict:
-    if SCORES.exists():
-        return json.loads(SCORES.read_text())
+    source = SCORES if SCORES.exists() else REFERENCE_SCORES  # a new --scores file: the shipped one's copy
+    if source.exists():
+        return json.loads(source.read_text())
     return {"about": "see rllg_envs/scores.py and docs/guides.md", "tasks": {}}
 
 
@@ -234,6 +237,10 @@ def decide() -> None:
             continue
         row["sac_measurements"] = measurements
         row.pop("sac_measured", None)
+        if not {"random", "switched"} <= row.keys():
+            print(f"{task}: sac not decided: {SCORES} has no random and switched scores for it "
+                  f"(python benchmarks/reference_scores.py rollouts)")
+            continue
         best_name = max(("random", "switched"), key=lambda k: row[k]["mean"])
         best = row[best_name]
         bar = f"the {best_name} policy's {best['mean']} ± {best['std']}"

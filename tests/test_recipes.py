@@ -95,6 +95,29 @@ def _sac_run(sweep, task, seed, evals, episodes=5):
     (run / "metrics.csv").write_text("\n".join(lines) + "\n")
 
 
+def test_a_new_scores_file_starts_from_the_shipped_one_and_a_task_without_bars_is_not_decided(tmp_path, capsys):
+    """``--scores`` naming a file that does not exist yet (a scratch file) decides against the
+    shipped random and switched scores; a file without them says so instead of a KeyError."""
+    task, shipped = "RLLG/SafeCartpole-v0", sha256_of(REFERENCE_SCORES)
+    sweep = tmp_path / "sweep"
+    _sac_run(sweep, task, 0, [(300.0, 0.0, 0)])  # above the bar, switched 103.823 + 50.482
+    scores = tmp_path / "new.json"
+    script = runpy.run_path(str(ROOT / "benchmarks" / "reference_scores.py"))
+    script["main"](["--scores", str(scores), "sac-from-sweep", task, str(sweep)])
+    data, original = json.loads(scores.read_text()), json.loads(REFERENCE_SCORES.read_text())["tasks"]
+    added = [m for m in data["tasks"][task]["sac_measurements"] if m.get("run", "").startswith(str(sweep))]
+    assert [m["mean"] for m in added] == [300.0]
+    assert data["tasks"][task]["sac"] == original[task]["sac"]  # decided: the shipped 30k-step cell is larger
+    assert data["tasks"]["RLLG/PointMass-v0"] == original["RLLG/PointMass-v0"]
+    assert sha256_of(REFERENCE_SCORES) == shipped
+    for key in ("random", "switched", "sac", "sac_note"):
+        data["tasks"][task].pop(key, None)
+    scores.write_text(json.dumps(data))
+    script["main"](["--scores", str(scores), "decide"])
+    assert f"{task}: sac not decided: {scores} has no random and switched scores" in capsys.readouterr().out
+    assert "sac" not in json.loads(scores.read_text())["tasks"][task]
+
+
 def test_sac_from_sweep_pools_the_seeds_evaluations_and_decide_keeps_the_largest_passing_budget(tmp_path):
     task = "RLLG/SafeCartpole-v0"  # random 24.75 ± 21.093, switched 103.823 ± 50.482: the bar is 154.305
     sweep = tmp_path / "sweep"
