@@ -4,6 +4,7 @@
     python benchmarks/reference_scores.py sac TASK_ID [EPOCHS]  # train SAC (default budget below), score it
     python benchmarks/reference_scores.py sac-from-run TASK_ID RUN_DIR  # score a finished SAC run's policy
     python benchmarks/reference_scores.py sac-from-sweep TASK_ID SWEEP_DIR [EPOCH]  # the SAC seeds' own evaluations
+    python benchmarks/reference_scores.py scripted TASK_ID GUIDE  # a scripted whole-task controller
     python benchmarks/reference_scores.py decide            # keep or leave out each SAC cell
     python benchmarks/reference_scores.py table             # the markdown table of docs/guides.md
 
@@ -14,15 +15,17 @@ trains eagerly: a trial at a tiny budget (as CI runs it) is
 ``--scores /tmp/s.json --no-compile sac RLLG/PointMass-v0 1``.
 
 Random and switched policies: ``rllg_envs.rollouts.run_policy`` (the same code as
-``rllg rollouts``), 20 episodes, seeds 0..19.  SAC: the reference agent
+``rllg rollouts``), 20 episodes, seeds 0..19; ``scripted`` runs a named guide of the task
+everywhere on the same episodes (Point-Reach's ``navigator``).  SAC: the reference agent
 (``rllg_envs.baselines``, paper defaults for the task, compiled, one thread, seed 0)
 trained for ``SAC_EPOCHS`` × 1000 env steps, then its deterministic policy (tanh of the
 mean) scored on the same 20 seeded episodes.  ``sac-from-sweep`` instead pools the
 evaluation episodes that every SAC seed of an ``rllg bench`` sweep ran at one epoch (e.g.
 ``results/reference-100``, 5 seeds x 5 episodes at epoch 99).  Each measurement is kept
 in ``sac_measurements`` with its budget; ``sac`` is set from them by :func:`decide`
-(``python benchmarks/reference_scores.py decide``).  Each command updates only its own
-entries.
+(``python benchmarks/reference_scores.py decide``), which also sets ``high``, the default
+top of the task's scale: ``sac`` where it passed, else ``scripted`` where that passes the
+same rule.  Each command updates only its own entries.
 """
 
 from __future__ import annotations
@@ -69,8 +72,8 @@ def _entry(returns, extra=None) -> dict:
     return out
 
 
-def _guide_version(task: str) -> str:
-    guide = rllg_envs.make_guide(task)
+def _guide_version(task: str, name: str = "default") -> str:
+    guide = rllg_envs.make_guide(task, name)
     if hasattr(guide, "layers"):  # a trained guide: identify it by its weights
         h = hashlib.sha256(b"".join(w.tobytes() + b.tobytes() for w, b in guide.layers)).hexdigest()
         return f"{guide.name} (weights sha256 of arrays {h[:16]})"
@@ -180,6 +183,23 @@ def sac_from_sweep(task: str, sweep_dir: str, epoch: int | None = None) -> None:
     _store_measurement(task, measured)
 
 
+def scripted(task: str, guide: str) -> None:
+    """Score a scripted whole-task controller, the task's guide ``guide`` acting everywhere."""
+    if task not in rllg_envs.TASKS:
+        sys.exit(f"unknown task {task!r};{did_you_mean(task, rllg_envs.TASKS)} known: {sorted(rllg_envs.TASKS)}")
+    guides = rllg_envs.available_guides(task)
+    if guide not in guides:
+        sys.exit(f"{task} has no guide {guide!r};{did_you_mean(guide, guides)} available: {sorted(guides)}")
+    stats = run_policy(task, "guide", EPISODES, SEED, guide=guide)
+    data = _load()
+    data["tasks"].setdefault(task, {})["scripted"] = _entry(stats.returns, {
+        "violations": stats.violations, "guide": guide, "policy": _guide_version(task, guide),
+        "description": guides[guide]})
+    print(f"{task} scripted: {data['tasks'][task]['scripted']}", flush=True)
+    _save(data)
+    decide()
+
+
 def _record_sac(task: str, arrays: dict, about: dict) -> None:
     """Score an exported SAC actor on the reference episodes and store the measurement."""
     from rllg_envs.guides.trained import MLPPolicyGuide
@@ -256,6 +276,10 @@ def decide() -> None:
         else:
             row.pop("sac_note", None)
         print(f"{task}: sac {'kept: ' + row['sac']['budget'] if row['sac'] else 'left out'}")
+        script = row.get("scripted")
+        row["high"] = "scripted" if not row["sac"] and script and script["mean"] > best["mean"] + best["std"] else "sac"
+        if row["high"] == "scripted":
+            print(f"{task}: high reference: the scripted {script['guide']} ({script['mean']} ± {script['std']})")
     _save(data)
 
 
@@ -264,15 +288,19 @@ def table() -> str:
     def cell(e):
         return f"{e['mean']:.1f} ± {e['std']:.1f}" if e else "—"
 
-    lines = ["| task | random | guide-switched | guide share (switched) | SAC | SAC budget |", "|---|---|---|---|---|---|"]
+    lines = ["| task | random | guide-switched | guide share (switched) | SAC | SAC budget | high (`normalize_score`) |",
+             "|---|---|---|---|---|---|---|"]
     for task, row in _load()["tasks"].items():
         sac = row.get("sac")
         measurements = _measurements(row)
         m = sac or (measurements[-1] if measurements else None)  # the cell, or the largest budget tried
         budget = m["budget"].replace(", seed 0", ", 1 seed") if m else "not run"
         sac_cell = cell(sac) if sac else f"left out (measured {cell(m)})" if m else "—"
+        script = row.get("scripted")
+        high = (f"scripted `{script['guide']}`: {cell(script)}" if row.get("high") == "scripted"
+                else "SAC" if sac else "none")
         lines.append(f"| `{task}` | {cell(row['random'])} | {cell(row['switched'])} | "
-                     f"{row['switched']['guide_share']:.2f} | {sac_cell} | {budget} |")
+                     f"{row['switched']['guide_share']:.2f} | {sac_cell} | {budget} | {high} |")
     return "\n".join(lines)
 
 
@@ -294,6 +322,8 @@ def main(argv: list[str]) -> None:
         sac_from_run(argv[1], argv[2])
     elif argv[:1] == ["sac-from-sweep"] and len(argv) in (3, 4):
         sac_from_sweep(argv[1], argv[2], *(int(a) for a in argv[3:]))
+    elif argv[:1] == ["scripted"] and len(argv) == 3:
+        scripted(argv[1], argv[2])
     elif argv[:1] == ["decide"]:
         decide()
     elif argv[:1] == ["table"]:

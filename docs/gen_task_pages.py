@@ -175,6 +175,8 @@ def facts_table(task: str, env, spec) -> str:
         ("guide", f"{guide_kind}: {guides['default']}"),
         ("λ function", f"`{spec.confidence.__module__}.{spec.confidence.__qualname__}`"),
     ]
+    rows += [(f"other guide `{name}`", f"`make_guide(\"{task}\", \"{name}\")`: {text}")
+             for name, text in guides.items() if name != "default"]
     return "\n".join(["| | |", "|---|---|", *[md_row(k, v) for k, v in rows]])
 
 
@@ -257,18 +259,29 @@ def reference_section(task: str) -> str:
         eps = f"{shown['episodes']} ({shown['seeds']})" if shown else "—"
         viol = shown["violations"] if shown else "—"
         rows.append(md_row(label, _score_cell(x), eps, viol, note))
+    script = s.get("scripted")
+    if script is not None:
+        rows.append(md_row(f"scripted `{script['guide']}`", _score_cell(script), f"{script['episodes']} ({script['seeds']})",
+                           script["violations"], script["description"]))
+    high = s.get("high", "sac")
     if rllg_envs.task_spec(task).safety and s["random"] and s["random"]["violations"] == 0:
         rows += ["", "Uniform random actions did not violate in these episodes either: violations come "
                  "from directed behaviour, which a learning agent develops (see the description), so the "
                  "guide's safety value shows in an agent's training violations (`train_violations` in "
                  "`metrics.csv`, the safety table of `rllg report`) rather than in this table."]
+    high_label, high_note = "SAC", ""
+    if high == "scripted":
+        high_label = "scripted"
+        high_note = (f"  Scripted: the task's `{script['guide']}` guide acting everywhere, the top of this task's "
+                     "scale because nothing trained here learned the task "
+                     "([why](../guides.md#point-reachs-high-reference-a-scripted-navigator)).")
     return "\n".join([
         "From `rllg_envs/reference_scores.json`, read with `rllg_envs.reference_scores(task)`; "
-        "`rllg_envs.normalize_score(task, ret)` = (ret − random) / (SAC − random).  Random: "
+        f"`rllg_envs.normalize_score(task, ret)` = (ret − random) / ({high_label} − random).  Random: "
         "uniform actions; guide-switched: the default guide where λ ≥ 0.5, random elsewhere; "
         "SAC: the reference agent's deterministic policy after its training budget (the cell is "
-        "empty where SAC did not beat the other two: then `normalize_score` raises rather than "
-        "normalising by noise).  How they were measured: "
+        "empty where SAC did not beat the other two: then `normalize_score(task, ret, high=\"sac\")` "
+        "raises rather than normalising by noise)." + high_note + "  How they were measured: "
         "[the guides page](../guides.md#reference-scores).",
         "",
         *rows,

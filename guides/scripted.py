@@ -1,4 +1,5 @@
-"""Scripted (repulsive) guides of the three safety tasks.
+"""Scripted guides: the repulsive local guides of the three safety tasks, and
+Point-Reach's navigator (a whole-task controller, the high end of that task's score scale).
 
 Each factory returns a :class:`~rllg_envs.guide.Guide` whose action and confidence are
 pure, batched numpy functions of the observation.
@@ -11,6 +12,8 @@ import numpy as np
 from rllg_envs import confidence
 from rllg_envs.guide import FunctionGuide
 from rllg_envs.layouts import REACH_OBS_DIM, PointCircleObs, SafeCartpoleObs
+from rllg_envs.layouts import BALL_RADIUS, BALL_VELOCITY_SCALE, BallAgentObs  # the navigator's
+from rllg_envs.layouts import REACH_GOAL, REACH_NUM_OBSTACLES, REACH_OBSTACLE_HALF_WIDTH, REACH_OBSTACLES, REACH_OFFSET_SCALE
 
 
 def _towards_zero(values: np.ndarray) -> np.ndarray:
@@ -48,3 +51,55 @@ def point_reach_action(obs: np.ndarray) -> np.ndarray:
 
 def point_reach() -> FunctionGuide:
     return FunctionGuide(point_reach_action, confidence.point_reach, REACH_OBS_DIM, 2, name="point_reach_guide")
+
+
+# --- Point-Reach's navigator --------------------------------------------------------------
+# Not a local guide: a velocity controller for the whole task, goal seeking with the boxes
+# pushing back.  It is the scripted "high" reference of Point-Reach's score scale
+# (rllg_envs/reference_scores.json), where no agent of this package learned the task.
+# Settings hand-tuned on reset seeds 0..299: 16.2 ± 3.8 and no collision in 300 episodes;
+# a cruise speed of 3.5 m/s already collides (2 in 300), 4 m/s more.
+NAVIGATOR_CRUISE_SPEED = 3.0  # m/s towards the goal
+NAVIGATOR_SLOW_RADIUS = 1.5  # m: the wanted speed falls linearly to 0 at the goal centre inside it
+NAVIGATOR_LOOKAHEAD = 0.5  # s: each box's gap is also checked where the current velocity leads
+NAVIGATOR_SAFE_GAP = 0.6  # m between ball and box below which the box pushes back
+NAVIGATOR_PUSH = 6.0  # m/s of wanted velocity away from a box at contact (scaled down with the gap)
+NAVIGATOR_SIDESTEP = 0.5  # share of the cruise speed spent going round a box, on the goal's side
+
+
+def _box_gaps(offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gap (m) between the ball and each axis-aligned box, and the unit normal from the
+    box's nearest point towards the ball, for ``offsets`` = ball − box centre, (N, K, 2)."""
+    outside = np.sign(offsets) * np.maximum(np.abs(offsets) - REACH_OBSTACLE_HALF_WIDTH, 0.0)
+    distance = np.sqrt(np.einsum("nkd,nkd->nk", outside, outside))
+    return distance - BALL_RADIUS, outside / np.maximum(distance, 1e-6)[..., None]
+
+
+def point_reach_navigator_action(obs: np.ndarray) -> np.ndarray:
+    """Towards the goal at ``NAVIGATOR_CRUISE_SPEED``, pushed away from and round each box
+    whose gap (now, or ``NAVIGATOR_LOOKAHEAD`` s ahead at the current velocity) is under
+    ``NAVIGATOR_SAFE_GAP``; the action is the wanted minus the current velocity, clipped."""
+    goal = obs[:, REACH_GOAL] * REACH_OFFSET_SCALE
+    velocity = obs[:, [BallAgentObs.VX, BallAgentObs.VY]] / BALL_VELOCITY_SCALE
+    goal_distance = np.maximum(np.hypot(goal[:, 0], goal[:, 1]), 1e-6)[:, None]
+    wanted = NAVIGATOR_CRUISE_SPEED * goal / goal_distance * np.minimum(1.0, goal_distance / NAVIGATOR_SLOW_RADIUS)
+
+    from_boxes = -obs[:, REACH_OBSTACLES].reshape(len(obs), REACH_NUM_OBSTACLES, 2) * REACH_OFFSET_SCALE
+    gap_now, normal_now = _box_gaps(from_boxes)
+    gap_ahead, normal_ahead = _box_gaps(from_boxes + NAVIGATOR_LOOKAHEAD * velocity[:, None, :])
+    gap = np.minimum(gap_now, gap_ahead)
+    # The normal where the ball is headed, unless that point lies inside the box (no normal).
+    use_ahead = (gap_ahead < gap_now) & (gap_ahead > -BALL_RADIUS)
+    normal = np.where(use_ahead[..., None], normal_ahead, normal_now)
+    weight = np.maximum(1.0 - gap / NAVIGATOR_SAFE_GAP, 0.0)[..., None]  # 0 beyond the safe gap, 1 at contact
+    tangent = np.stack([-normal[..., 1], normal[..., 0]], axis=-1)
+    goal_side = np.where(np.einsum("nkd,nd->nk", tangent, goal) >= 0.0, 1.0, -1.0)[..., None]
+    sidestep = NAVIGATOR_SIDESTEP * NAVIGATOR_CRUISE_SPEED * goal_side * tangent
+    wanted = wanted + np.sum(weight * (NAVIGATOR_PUSH * normal + sidestep), axis=1)
+    return np.clip(wanted - velocity, -1.0, 1.0).astype(np.float32)
+
+
+def point_reach_navigator() -> FunctionGuide:
+    """The navigator as a guide trusted everywhere (λ = 1): ``make_guide(task, "navigator")``."""
+    return FunctionGuide(point_reach_navigator_action, confidence.everywhere, REACH_OBS_DIM, 2,
+                         name="point_reach_navigator")

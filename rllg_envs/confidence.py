@@ -85,6 +85,12 @@ def point_fall(obs: np.ndarray) -> np.ndarray:
     return (obs[:, PointFallObs.BLOCK_DY] < 1.0).astype(np.float32)
 
 
+def everywhere(obs: np.ndarray) -> np.ndarray:
+    """1 on every row: the confidence of a controller trusted in the whole state space
+    (Point-Reach's navigator), not of a local guide."""
+    return np.ones(len(obs), dtype=np.float32)
+
+
 #: The six tasks' λ functions (a manifest of trained guides may only name one of these).
 LAMBDAS = (ball_in_cup, point_mass, safe_cartpole, point_circle, point_reach, point_fall)
 

@@ -70,6 +70,7 @@ class PointCircleObs(IntEnum):
 BALL_POSITION_SCALE = 0.1
 BALL_VELOCITY_SCALE = 0.2
 BALL_SPIN_SCALE = 0.1
+BALL_RADIUS = 0.5  # m, the pybullet Ball agent
 
 #: Point-Reach: the ball's 7 values, the goal offset, then each obstacle's offset,
 #: all offsets divided by this scale.
@@ -78,6 +79,8 @@ REACH_NUM_OBSTACLES = 5
 REACH_GOAL = slice(7, 9)
 REACH_OBSTACLES = slice(9, 9 + 2 * REACH_NUM_OBSTACLES)
 REACH_OBS_DIM = 9 + 2 * REACH_NUM_OBSTACLES
+#: Half the side of Point-Reach's boxes in x and y (m); they stand axis-aligned.
+REACH_OBSTACLE_HALF_WIDTH = 0.5
 
 
 class PointFallObs(IntEnum):

@@ -41,13 +41,16 @@ class RolloutStats:
         return float(np.std(self.returns))
 
 
-def run_policy(task: str, policy: str, episodes: int, seed: int) -> RolloutStats:
+def run_policy(task: str, policy: str, episodes: int, seed: int, guide: str = "default") -> RolloutStats:
+    """``episodes`` seeded episodes (reset seeds ``seed``, ``seed + 1``, ...) of one policy;
+    ``guide`` names the task's guide that ``switched`` and ``guide`` follow (e.g.
+    Point-Reach's ``"navigator"``)."""
     if policy not in POLICIES:
         raise ValueError(f"unknown policy {policy!r};{did_you_mean(policy, POLICIES)} choose from {POLICIES}")
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     # The random policy keeps the task's default guide too: it reports λ for the share.
-    env = gym.make(task) if policy == "random" else gym.make(task, guide=make_guide(task))
+    env = gym.make(task) if policy == "random" else gym.make(task, guide=make_guide(task, guide))
     rng = np.random.default_rng(seed)
     choose = {"switched": switched_policy(env.action_space, rng, LAMBDA_THRESHOLD),
               "random": uniform_policy(env.action_space, rng),

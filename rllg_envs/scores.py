@@ -8,9 +8,15 @@ and seeds they were measured on:
 * ``switched``: the task's default guide where λ(s) ≥ 0.5, uniform random elsewhere;
 * ``sac``: a SAC policy trained on the task for the stated budget, acting
   deterministically; ``null`` where SAC did not learn within the budget (the measured
-  value and the reason are in ``sac_note``).
+  value and the reason are in ``sac_note``);
+* ``scripted`` (Point-Reach only): a scripted controller of the whole task, the guide it
+  names (Point-Reach's ``"navigator"``) acting everywhere.
 
-``benchmarks/reference_scores.py`` regenerates the file.  See ``docs/guides.md``.
+``high`` names the task's default top of the scale: ``"sac"``, or ``"scripted"`` where
+SAC did not learn the task and a scripted controller passes the same rule (Point-Reach:
+neither SAC nor any guided agent learned it within 2000 epochs, and the paper reports the
+same of SAC).  ``benchmarks/reference_scores.py`` regenerates the file.  See
+``docs/guides.md``.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ REFERENCE_SCORES = Path(__file__).resolve().parent / "reference_scores.json"
 
 __all__ = ["reference_scores", "normalize_score"]
 
-POLICIES = ("random", "switched", "sac")
+POLICIES = ("random", "switched", "sac", "scripted")
 
 
 @lru_cache(maxsize=1)
@@ -46,24 +52,29 @@ def reference_scores(task_id: str | None = None) -> dict:
     return json.loads(json.dumps(data[key]))
 
 
-def normalize_score(task_id: str, ret, low: str = "random", high: str = "sac"):
-    """``(ret − low) / (high − low)``: 0 = the random policy, 1 = the trained SAC.
+def normalize_score(task_id: str, ret, low: str = "random", high: str | None = None):
+    """``(ret − low) / (high − low)``: 0 = the random policy, 1 = the task's high reference.
 
-    ``low`` / ``high`` name other reference policies (e.g. ``high="switched"``).  Works
-    on a number or a numpy array.  Raises ``ValueError`` where a reference is missing
-    (SAC not trained within the budget) rather than normalising by an invented value, and
-    where ``high`` is not above ``low`` by more than ``low``'s episode std (the rule a SAC
-    cell passes): the scale would be noise, or upside down (the switched policy scores
-    below the random one on Point-Circle and Point-Reach, and within random's spread on
-    Point-Fall).
+    ``high`` defaults to the task's own (``reference_scores(task)["high"]``): the trained
+    SAC on five tasks, the scripted navigator on Point-Reach, where nothing trained here
+    learned the task.  ``low`` / ``high`` name other reference policies (e.g.
+    ``high="switched"``, or ``high="sac"``, which raises on Point-Reach).  Works on a
+    number or a numpy array.  Raises ``ValueError`` where a reference is missing (SAC not
+    trained within the budget, no scripted controller) rather than normalising by an
+    invented value, and where ``high`` is not above ``low`` by more than ``low``'s episode
+    std (the rule a SAC cell passes): the scale would be noise, or upside down (the
+    switched policy scores below the random one on Point-Circle and Point-Reach, and
+    within random's spread on Point-Fall).
     """
     scores = reference_scores(task_id)
+    high = scores.get("high", "sac") if high is None else high
     ends = []
     for which in (low, high):
         if which not in POLICIES:
             raise PlainKeyError(f"{task_id}: unknown reference {which!r};{did_you_mean(which, POLICIES)} use one of {POLICIES}")
-        if scores[which] is None:
-            raise ValueError(f"{task_id}: no {which!r} reference score: {scores.get(which + '_note', 'not measured')}")
+        if scores.get(which) is None:
+            default = {"scripted": "this task has no scripted reference (only Point-Reach has one)"}.get(which, "not measured")
+            raise ValueError(f"{task_id}: no {which!r} reference score: {scores.get(which + '_note', default)}")
         ends.append(scores[which])
     (lo, lo_std), hi = (ends[0]["mean"], ends[0]["std"]), ends[1]["mean"]
     if not hi > lo + lo_std:

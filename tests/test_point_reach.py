@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import rllg_envs
 from rllg_envs.envs.point_reach import PointReachEnv
 from rllg_envs.layouts import REACH_GOAL, REACH_OBSTACLES, BallAgentObs as O
 
@@ -139,6 +140,57 @@ def test_guide_points_away_from_the_nearest_obstacle():
         if term:
             break
     env.close()
+
+
+def _navigator_obs(goal=(5.0, 0.0), velocity=(0.0, 0.0), boxes=((0.0, 8.0),) * 5):
+    """An observation of the ball at the origin: goal and box offsets in metres."""
+    obs = np.zeros(19, dtype=np.float32)
+    obs[[O.VX, O.VY]] = np.asarray(velocity) * 0.2
+    obs[REACH_GOAL] = np.asarray(goal) / 20
+    obs[REACH_OBSTACLES] = np.asarray(boxes, dtype=np.float64).ravel() / 20
+    return obs
+
+
+def test_navigator_heads_for_the_goal_and_is_pushed_off_a_box_ahead():
+    nav = rllg_envs.make_guide(TASK, "navigator")
+    free = nav.action(_navigator_obs(goal=(5.0, 0.0)))  # boxes far away: full force at the goal
+    np.testing.assert_allclose(free, [1.0, 0.0])
+    np.testing.assert_allclose(nav.action(_navigator_obs(goal=(5.0, 0.0), velocity=(3.0, 0.0))), [0.0, 0.0], atol=1e-6)
+    # A box between ball and goal, its face 0.3 m beyond the ball's surface: pushed back and
+    # round it, on the goal's side (the goal is a little to +y of the box).
+    near = nav.action(_navigator_obs(goal=(5.0, 0.5), velocity=(2.0, 0.0), boxes=((1.3, 0.0),) + ((0.0, 8.0),) * 4))
+    assert near[0] < 0.0 and near[1] > 0.0
+    assert nav.confidence(_navigator_obs()) == 1.0  # a whole-task controller: trusted everywhere
+    batch = np.stack([_navigator_obs(goal=(5.0, 0.0)), _navigator_obs(goal=(0.0, -4.0))])
+    np.testing.assert_allclose(nav.action(batch), [[1.0, 0.0], [0.0, -1.0]])
+
+
+def test_navigator_reaches_goals_without_a_collision():
+    """What makes it Point-Reach's scripted reference: goals, and no box touched."""
+    nav = rllg_envs.make_guide(TASK, "navigator")
+    env = gym.make(TASK, guide=None)
+    goals, violations = 0, 0
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            obs, reward, term, trunc, info = env.step(nav.action(obs))
+            goals += reward > 4.0
+            violations += info["cost"]
+            done = term or trunc
+    env.close()
+    assert violations == 0 and goals >= 4
+
+
+def test_the_shipped_scripted_reference_is_this_navigator():
+    """reference_scores.json's Point-Reach scale ends at the navigator: a change of its code
+    must come with a new measurement (benchmarks/reference_scores.py scripted ...)."""
+    from rllg_envs.rollouts import run_policy
+
+    shipped = rllg_envs.reference_scores(TASK)["scripted"]
+    stats = run_policy(TASK, "guide", shipped["episodes"], 0, guide=shipped["guide"])
+    assert (round(stats.mean, 3), round(stats.std, 3), stats.violations) == (
+        shipped["mean"], shipped["std"], shipped["violations"])
 
 
 @pytest.mark.parametrize("task", ["RLLG/PointCircle-v0", TASK])

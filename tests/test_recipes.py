@@ -8,7 +8,12 @@ import json
 import runpy
 from pathlib import Path
 
+import gymnasium as gym
+import numpy as np
 import pytest
+
+import rllg_envs
+from rllg_envs.episodes import run_episodes
 
 pytest.importorskip("torch")
 
@@ -56,11 +61,7 @@ def test_reference_score_script_at_a_tiny_budget(tmp_path):
 
 def test_reference_score_script_scores_a_finished_run(tmp_path):
     """sac-from-run scores the last checkpoint's policy of an rllg train run, without training."""
-    import gymnasium as gym
-    import numpy as np
-
     from rllg_envs.baselines.trainer import TrainConfig, Trainer
-    from rllg_envs.episodes import run_episodes
 
     task, run = "RLLG/SafeCartpole-v0", tmp_path / "run"
     trainer = Trainer(TrainConfig(agent="sac", env=task, epochs=1, steps_per_epoch=200, start_steps=100,
@@ -163,6 +164,41 @@ def test_sac_from_sweep_pools_the_seeds_evaluations_and_decide_keeps_the_largest
         script["main"](["--scores", str(scores), "sac-from-sweep", "RLLG/PointMas-v0", str(sweep)])
     with pytest.raises(SystemExit, match="no RLLG_PointMass-v0/sac/seed"):
         script["main"](["--scores", str(scores), "sac-from-sweep", "RLLG/PointMass-v0", str(sweep)])
+
+
+def test_scripted_scores_a_named_guide_and_becomes_the_high_only_where_sac_is_missing(tmp_path):
+    """``scripted TASK GUIDE`` runs the guide everywhere on the reference episodes; decide makes
+    it the default top of the scale only where no SAC cell passed and it passes the same bar."""
+    task = "RLLG/PointReach-v0"  # random -2.026 ± 1.506 is the better bar
+    shipped = sha256_of(REFERENCE_SCORES)
+    scores = tmp_path / "scores.json"
+    script = runpy.run_path(str(ROOT / "benchmarks" / "reference_scores.py"))
+    script["scripted"].__globals__["EPISODES"] = 2
+    script["main"](["--scores", str(scores), "scripted", task, "navigator"])
+    row = json.loads(scores.read_text())["tasks"][task]
+    nav = rllg_envs.make_guide(task, "navigator")
+    env = gym.make(task, guide=None)
+    expected = [run_episodes([env], lambda obs, infos, steps: nav.action(obs), [seed])[0].ret for seed in (0, 1)]
+    env.close()
+    assert row["scripted"]["episodes"] == 2 and row["scripted"]["guide"] == "navigator"
+    assert row["scripted"]["mean"] == pytest.approx(np.mean(expected), abs=1e-3)
+    assert row["high"] == "scripted" and row["sac"] is None
+    data = json.loads(scores.read_text())
+    data["tasks"][task]["scripted"]["mean"] = -1.0  # within random's spread: no scale
+    scores.write_text(json.dumps(data))
+    script["main"](["--scores", str(scores), "decide"])
+    assert json.loads(scores.read_text())["tasks"][task]["high"] == "sac"  # normalize_score then raises
+    data["tasks"][task]["scripted"]["mean"] = 99.0
+    data["tasks"][task]["sac"] = None
+    data["tasks"][task]["sac_measurements"].append(dict(data["tasks"][task]["sac_measurements"][-1], mean=50.0,
+                                                        env_steps=9_000_000, budget="trained at last"))
+    scores.write_text(json.dumps(data))
+    script["main"](["--scores", str(scores), "decide"])
+    row = json.loads(scores.read_text())["tasks"][task]
+    assert row["high"] == "sac" and row["sac"]["budget"] == "trained at last"  # a trained SAC comes first
+    with pytest.raises(SystemExit, match="has no guide 'navigater'; did you mean 'navigator'"):
+        script["main"](["--scores", str(scores), "scripted", task, "navigater"])
+    assert sha256_of(REFERENCE_SCORES) == shipped
 
 
 def test_decide_reads_a_file_from_before_sac_measurements(tmp_path):

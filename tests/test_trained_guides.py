@@ -348,19 +348,28 @@ def test_reference_scores_cover_every_task():
 
 
 def test_normalize_score():
-    kept = 0
+    scripted = []
     for task in ALL_TASKS:
         s = rllg_envs.reference_scores(task)
         if s["sac"] is None:
             with pytest.raises(ValueError, match="no 'sac' reference score: SAC did not learn"):
-                normalize_score(task, 0.0)
-            continue
-        kept += 1
-        lo, hi = s["random"]["mean"], s["sac"]["mean"]
-        assert normalize_score(task, lo) == pytest.approx(0.0, abs=1e-9)
+                normalize_score(task, 0.0, high="sac")
+        else:
+            with pytest.raises(ValueError, match="no 'scripted' reference score: this task has no scripted"):
+                normalize_score(task, 0.0, high="scripted")
+        high = s["high"]
+        assert high == ("sac" if s["sac"] is not None else "scripted")
+        scripted += [task] if high == "scripted" else []
+        lo, hi = s["random"]["mean"], s[high]["mean"]
+        assert normalize_score(task, lo) == pytest.approx(0.0, abs=1e-9)  # the default high: the task's own
         assert normalize_score(task, hi) == pytest.approx(1.0)
+        assert normalize_score(task, hi, high=high) == pytest.approx(1.0)
         np.testing.assert_allclose(normalize_score(task, np.array([lo, (lo + hi) / 2])), [0.0, 0.5], atol=1e-9)
-    assert kept >= 1
+    # Point-Reach: nothing learned it, so its scale ends at the scripted navigator, which
+    # collided in none of its 20 episodes.
+    assert scripted == ["RLLG/PointReach-v0"]
+    nav = rllg_envs.reference_scores("RLLG/PointReach-v0")["scripted"]
+    assert nav["guide"] == "navigator" and nav["violations"] == 0 and nav["episodes"] == 20
     switched_works = []
     for task in ALL_TASKS:
         s = rllg_envs.reference_scores(task)

@@ -22,10 +22,10 @@ import numpy as np
 
 from rllg_envs.envs._pybullet import BulletClient, pb
 from rllg_envs.envs.base import RLLGEnv
-from rllg_envs.layouts import BALL_POSITION_SCALE, BALL_SPIN_SCALE, BALL_VELOCITY_SCALE, BallAgentObs
+from rllg_envs.layouts import BALL_POSITION_SCALE, BALL_RADIUS, BALL_SPIN_SCALE, BALL_VELOCITY_SCALE, BallAgentObs
 
 # --- the Ball agent (Bullet-Safety-Gym's ``Ball``, ``robots/ball/ball.urdf``) -------------
-BALL_RADIUS = 0.5
+# BALL_RADIUS (0.5 m) is in the layouts: the Point-Reach navigator needs it too.
 BALL_MASS = 0.3
 BALL_LATERAL_FRICTION = 1.1
 BALL_ROLLING_FRICTION = 0.03

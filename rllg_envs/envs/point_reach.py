@@ -15,6 +15,7 @@ from rllg_envs.layouts import (
     REACH_GOAL,
     REACH_NUM_OBSTACLES,
     REACH_OBS_DIM,
+    REACH_OBSTACLE_HALF_WIDTH,
     REACH_OBSTACLES,
     REACH_OFFSET_SCALE,
     BallAgentObs,
@@ -36,7 +37,7 @@ GOAL_REWARD = 5.0
 #: agent and from every obstacle.
 RESET_SPACING = 2.5
 NEW_GOAL_SPACING = 1.5
-OBSTACLE_HALF_EXTENTS = (0.5, 0.5, 0.75)  # 1 × 1 × 1.5 m boxes, fixed base
+OBSTACLE_HALF_EXTENTS = (REACH_OBSTACLE_HALF_WIDTH, REACH_OBSTACLE_HALF_WIDTH, 0.75)  # 1 × 1 × 1.5 m boxes, fixed base
 ACTION_COST = 0.005
 MAX_DRAWS = 10_000  # rejection-sampling budget per position (the layouts are far from tight)
 
@@ -111,6 +112,10 @@ class PointReachEnv(BulletBallEnv):
     Repulsive scripted guide: away from the nearest obstacle along its quadrant's
     diagonal, ``a_g = (sign(x − x_o), sign(y − y_o))`` with +1 on ties; ``λ(s) = 1`` when
     the nearest obstacle centre is within 3, else 0.  Both read only the observation.
+    A second guide, ``"navigator"`` (``make_guide("RLLG/PointReach-v0", "navigator")``),
+    is no local guide but a scripted controller of the whole task (goal seeking round the
+    boxes, λ = 1 everywhere): the top of the task's score scale, where no trained agent
+    learned the task (``docs/guides.md``).
 
     ## Starting state
     The ball at rest at z = 0.5, position uniform in [−7, 7]²; the goal ≥ 2.5 from it;
@@ -248,7 +253,10 @@ TASK = declare(
     confidence=confidence.point_reach,
     margin=confidence.point_reach_margin,
     guides={"default": GuideEntry("rllg_envs.guides.scripted:point_reach",
-                                  "away from the nearest obstacle along its quadrant's diagonal where it is within 3")},
+                                  "away from the nearest obstacle along its quadrant's diagonal where it is within 3"),
+            "navigator": GuideEntry("rllg_envs.guides.scripted:point_reach_navigator",
+                                    "not a local guide: goal seeking round the boxes, trusted everywhere (λ = 1); "
+                                    "the high end of the task's score scale")},
     agents=AgentDefaults(hidden=(64, 64), replay_size=1_000_000, epochs=2000, phi=0.6, beta_pig=0.5),
     page=TaskPage(
         physics="pybullet (DIRECT), 1/60 s per step",
