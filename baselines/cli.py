@@ -29,8 +29,9 @@ def _rollouts(args) -> int:
 
     tasks = args.env or sorted(rllg_envs.TASKS)
     for task in tasks:
-        rllg_envs.task_spec(task)  # unknown ids fail before any work
-    stats = rollouts.report(tasks, episodes=args.episodes, seed=args.seed)
+        rllg_envs.task_spec(task)  # unknown ids and guide names fail before any work
+        rllg_envs.make_guide(task, args.guide)
+    stats = rollouts.report(tasks, episodes=args.episodes, seed=args.seed, guide=args.guide)
     print(rollouts.markdown(stats, args.episodes, args.seed))
     return 0
 
@@ -197,6 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=5, help="episodes per task and policy (default: 5)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the first episode; episode i is reset with seed + i (default: 0)")
+    p.add_argument("--guide", default="default",
+                   help="the task's guide the switched and guide-only policies follow, e.g. navigator on "
+                        "RLLG/PointReach-v0 (default: default)")
     p.set_defaults(func=_rollouts)
 
     p = sub.add_parser("train", help="train a reference agent under the paper's protocol")

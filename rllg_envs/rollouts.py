@@ -31,6 +31,7 @@ class RolloutStats:
     violations: int
     guide_share: float  # share of steps with λ = 1 (>= threshold)
     steps: int
+    guide: str = "default"  # the task's guide that ``switched`` and ``guide`` follow
 
     @property
     def mean(self) -> float:
@@ -65,15 +66,15 @@ def run_policy(task: str, policy: str, episodes: int, seed: int, guide: str = "d
     env.close()
     steps = sum(e.steps for e in runs)
     return RolloutStats(task, policy, [e.ret for e in runs], sum(e.violations for e in runs),
-                        sum(e.guided for e in runs) / steps, steps)
+                        sum(e.guided for e in runs) / steps, steps, guide)
 
 
-def report(tasks, episodes: int = 5, seed: int = 0, policies=POLICIES) -> list[RolloutStats]:
-    """Run every policy on every task."""
+def report(tasks, episodes: int = 5, seed: int = 0, policies=POLICIES, guide: str = "default") -> list[RolloutStats]:
+    """Run every policy on every task (``guide``: the guide name, on every task)."""
     stats = []
     for task in tasks:
         for policy in policies:
-            stats.append(run_policy(task, policy, episodes, seed))
+            stats.append(run_policy(task, policy, episodes, seed, guide))
     return stats
 
 
@@ -86,5 +87,6 @@ def markdown(stats: list[RolloutStats], episodes: int, seed: int) -> str:
         "|---|---|---|---|---|",
     ]
     for s in stats:
-        lines.append(f"| {s.task} | {s.policy} | {s.mean:.1f} ± {s.std:.1f} | {s.violations} | {s.guide_share:.2f} |")
+        policy = s.policy if s.guide == "default" or s.policy == "random" else f"{s.policy} (`{s.guide}`)"
+        lines.append(f"| {s.task} | {policy} | {s.mean:.1f} ± {s.std:.1f} | {s.violations} | {s.guide_share:.2f} |")
     return "\n".join(lines)

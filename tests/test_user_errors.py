@@ -446,6 +446,23 @@ def test_rollouts_refuse_zero_episodes():
         run_policy("RLLG/SafeCartpole-v0", "random", 0, 0)
 
 
+def test_rllg_rollouts_follows_a_named_guide_and_names_a_misspelt_one(capsys):
+    from rllg_envs.baselines.cli import main
+    from rllg_envs.rollouts import run_policy
+
+    task = "RLLG/PointReach-v0"
+    assert main(["rollouts", "--env", task, "--guide", "navigator", "--episodes", "1"]) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines() if "| guide (`navigator`) |" in line)
+    assert f"| {run_policy(task, 'guide', 1, 0, guide='navigator').mean:.1f} ± 0.0 | 0 | 1.00 |" in row
+    with pytest.raises(SystemExit) as stop:
+        main(["rollouts", "--env", task, "--guide", "navigater"])
+    assert stop.value.code == 2
+    assert "has no guide 'navigater'; did you mean 'navigator'?" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # every task must have it: Ball-in-Cup has no navigator
+        main(["rollouts", "--env", "RLLG/BallInCup-v0", "--env", task, "--guide", "navigator"])
+    assert "RLLG/BallInCup-v0 has no guide 'navigator'" in capsys.readouterr().err
+
+
 TASK_IDS = ("RLLG/BallInCup-v0", "RLLG/PointCircle-v0", "RLLG/PointFall-v0", "RLLG/PointMass-v0",
             "RLLG/PointReach-v0", "RLLG/SafeCartpole-v0", "Toy/Dodge-v0")
 
