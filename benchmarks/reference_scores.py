@@ -72,6 +72,11 @@ def _entry(returns, extra=None) -> dict:
     return out
 
 
+def _require_task(task: str) -> None:
+    if task not in rllg_envs.TASKS:
+        sys.exit(f"unknown task {task!r};{did_you_mean(task, rllg_envs.TASKS)} known: {sorted(rllg_envs.TASKS)}")
+
+
 def _guide_version(task: str, name: str = "default") -> str:
     guide = rllg_envs.make_guide(task, name)
     if hasattr(guide, "layers"):  # a trained guide: identify it by its weights
@@ -147,8 +152,7 @@ def sac_from_sweep(task: str, sweep_dir: str, epoch: int | None = None) -> None:
     trainer's seeds), not the 20 reference seeds."""
     import csv
 
-    if task not in rllg_envs.TASKS:
-        sys.exit(f"unknown task {task!r};{did_you_mean(task, rllg_envs.TASKS)} known: {sorted(rllg_envs.TASKS)}")
+    _require_task(task)
     runs = sorted((Path(sweep_dir) / task.replace("/", "_") / "sac").glob("seed*/metrics.csv"))
     if not runs:
         sys.exit(f"{sweep_dir}: no {task.replace('/', '_')}/sac/seed*/metrics.csv (plain SAC runs of {task})")
@@ -185,8 +189,7 @@ def sac_from_sweep(task: str, sweep_dir: str, epoch: int | None = None) -> None:
 
 def scripted(task: str, guide: str) -> None:
     """Score a scripted whole-task controller, the task's guide ``guide`` acting everywhere."""
-    if task not in rllg_envs.TASKS:
-        sys.exit(f"unknown task {task!r};{did_you_mean(task, rllg_envs.TASKS)} known: {sorted(rllg_envs.TASKS)}")
+    _require_task(task)
     guides = rllg_envs.available_guides(task)
     if guide not in guides:
         sys.exit(f"{task} has no guide {guide!r};{did_you_mean(guide, guides)} available: {sorted(guides)}")

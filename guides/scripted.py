@@ -13,7 +13,7 @@ from rllg_envs import confidence
 from rllg_envs.guide import FunctionGuide
 from rllg_envs.layouts import REACH_OBS_DIM, PointCircleObs, SafeCartpoleObs
 from rllg_envs.layouts import BALL_RADIUS, BALL_VELOCITY_SCALE, BallAgentObs  # the navigator's
-from rllg_envs.layouts import REACH_GOAL, REACH_NUM_OBSTACLES, REACH_OBSTACLE_HALF_WIDTH, REACH_OBSTACLES, REACH_OFFSET_SCALE
+from rllg_envs.layouts import REACH_GOAL, REACH_OBSTACLE_HALF_WIDTH, REACH_OFFSET_SCALE
 
 
 def _towards_zero(values: np.ndarray) -> np.ndarray:
@@ -58,7 +58,7 @@ def point_reach() -> FunctionGuide:
 # pushing back.  It is the scripted "high" reference of Point-Reach's score scale
 # (rllg_envs/reference_scores.json), where no agent of this package learned the task.
 # Settings hand-tuned on reset seeds 0..299: 16.2 ± 3.8 and no collision in 300 episodes;
-# a cruise speed of 3.5 m/s already collides (2 in 300), 4 m/s more.
+# with the same code at 3.5 m/s it collides in 2 of the 300 episodes, at 4 m/s in 3.
 NAVIGATOR_CRUISE_SPEED = 3.0  # m/s towards the goal
 NAVIGATOR_SLOW_RADIUS = 1.5  # m: the wanted speed falls linearly to 0 at the goal centre inside it
 NAVIGATOR_LOOKAHEAD = 0.5  # s: each box's gap is also checked where the current velocity leads
@@ -84,7 +84,7 @@ def point_reach_navigator_action(obs: np.ndarray) -> np.ndarray:
     goal_distance = np.maximum(np.hypot(goal[:, 0], goal[:, 1]), 1e-6)[:, None]
     wanted = NAVIGATOR_CRUISE_SPEED * goal / goal_distance * np.minimum(1.0, goal_distance / NAVIGATOR_SLOW_RADIUS)
 
-    from_boxes = -obs[:, REACH_OBSTACLES].reshape(len(obs), REACH_NUM_OBSTACLES, 2) * REACH_OFFSET_SCALE
+    from_boxes = -confidence.obstacle_offsets(obs)
     gap_now, normal_now = _box_gaps(from_boxes)
     gap_ahead, normal_ahead = _box_gaps(from_boxes + NAVIGATOR_LOOKAHEAD * velocity[:, None, :])
     gap = np.minimum(gap_now, gap_ahead)

@@ -67,9 +67,14 @@ def point_circle(obs: np.ndarray) -> np.ndarray:
     return (np.abs(obs[:, 0]) >= threshold).astype(np.float32)
 
 
+def obstacle_offsets(obs: np.ndarray) -> np.ndarray:
+    """(N, 5, 2) offsets (obstacle − agent), in metres, of Point-Reach's obstacles."""
+    return obs[:, REACH_OBSTACLES].reshape(len(obs), REACH_NUM_OBSTACLES, 2) * REACH_OFFSET_SCALE  # N = 0 too
+
+
 def nearest_obstacle_offset(obs: np.ndarray) -> np.ndarray:
     """(N, 2) offset (obstacle − agent), in metres, of each row's nearest obstacle."""
-    offsets = obs[:, REACH_OBSTACLES].reshape(len(obs), REACH_NUM_OBSTACLES, 2) * REACH_OFFSET_SCALE  # N = 0 too
+    offsets = obstacle_offsets(obs)
     nearest = np.argmin(np.einsum("nkd,nkd->nk", offsets, offsets), axis=1)
     return offsets[np.arange(len(obs)), nearest]
 

@@ -73,8 +73,7 @@ def normalize_score(task_id: str, ret, low: str = "random", high: str | None = N
         if which not in POLICIES:
             raise PlainKeyError(f"{task_id}: unknown reference {which!r};{did_you_mean(which, POLICIES)} use one of {POLICIES}")
         if scores.get(which) is None:
-            default = {"scripted": "this task has no scripted reference (only Point-Reach has one)"}.get(which, "not measured")
-            raise ValueError(f"{task_id}: no {which!r} reference score: {scores.get(which + '_note', default)}")
+            raise ValueError(f"{task_id}: no {which!r} reference score: {scores.get(which + '_note', 'not measured')}")
         ends.append(scores[which])
     (lo, lo_std), hi = (ends[0]["mean"], ends[0]["std"]), ends[1]["mean"]
     if not hi > lo + lo_std:

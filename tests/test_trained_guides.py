@@ -355,7 +355,7 @@ def test_normalize_score():
             with pytest.raises(ValueError, match="no 'sac' reference score: SAC did not learn"):
                 normalize_score(task, 0.0, high="sac")
         else:
-            with pytest.raises(ValueError, match="no 'scripted' reference score: this task has no scripted"):
+            with pytest.raises(ValueError, match="no 'scripted' reference score: not measured"):
                 normalize_score(task, 0.0, high="scripted")
         high = s["high"]
         assert high == ("sac" if s["sac"] is not None else "scripted")
